@@ -1,0 +1,17 @@
+# Sparse traffic on the paper's ring: few cars per lane, mostly free cruising.
+name: highway-sparse
+network:
+  file: ../networks/ring-r200-lefthand.net.xml   # relative to this file
+  driving_side: left
+traffic:
+  traveling: {speed_kmh: 90, density_per_km: [2, 5]}    # cars per km of lane
+  passing: {speed_kmh: 130, density_per_km: [1, 3]}
+ego:
+  start: {lane: traveling, position_m: random, speed_kmh: [80, 110]}
+  action_scale: {accel_x: 3.0, accel_y: 6.0}              # [m/s²] at action ±1
+  vehicle: {}                                             # VehicleParams overrides
+episode:
+  length_s: 200
+  step_length_s: 0.1
+reward: highway-paper
+seed: 0

@@ -1,0 +1,114 @@
+"""Agent hyperparameters of the A3C learner (paper Appendix, Table 2) and their YAML loader."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any
+
+import yaml
+from pydantic import BaseModel, ConfigDict, Field, PositiveInt, ValidationError
+
+from sumo_rl_drive.errors import ConfigError
+
+
+class AgentConfig(BaseModel):
+    """A3C hyperparameters; the defaults are the paper's (Table 2) where it gives them.
+
+    Loss form (per rollout of T <= t_max steps, summed over the steps, not averaged):
+    actor ``-sum_t log pi(a_t|s_t) A_t - entropy_beta * sum_t H(pi(.|s_t))``, critic
+    ``value_loss_coef * sum_t (R_t - V(s_t))^2``. Actor and critic are separate networks
+    with separate optimizers, so ``value_loss_coef`` only scales the critic's gradient;
+    at 0.5 that gradient is exactly ``(V - R) dV/dtheta_v``, the paper's update.
+    """
+
+    model_config = ConfigDict(frozen=True, extra="forbid")
+
+    hidden_sizes: tuple[PositiveInt, ...] = Field(
+        default=(500, 500),
+        min_length=1,
+        description="Widths of the hidden ReLU layers of both actor and critic [units].",
+    )
+    variance_offset: float = Field(
+        default=0.04,
+        gt=0.0,
+        description="Added to softplus(.) to get the Gaussian's variance (sigma^2, not "
+        "sigma); keeps exploration alive. sigma >= sqrt(0.04) = 0.2 in action units.",
+    )
+    gamma: float = Field(default=0.99, gt=0.0, lt=1.0, description="Discount factor [1].")
+    t_max: int = Field(
+        default=40, ge=1, description="Max env steps per rollout before an update [steps]."
+    )
+    lr_actor: float = Field(default=1e-4, gt=0.0, description="Actor learning rate.")
+    lr_critic: float = Field(default=5e-5, gt=0.0, description="Critic learning rate.")
+    rmsprop_alpha: float = Field(
+        default=0.99,
+        gt=0.0,
+        lt=1.0,
+        description="RMSprop smoothing constant of the squared-gradient average.",
+    )
+    rmsprop_eps: float = Field(
+        default=0.1,
+        gt=0.0,
+        description="RMSprop epsilon, added OUTSIDE the square root as in torch.optim.RMSprop "
+        "(step = lr * g / (sqrt(avg g^2) + eps)). The paper gives none; 0.1 is the value of "
+        "the A3C reference setups (ChainerRL's A3C example uses 0.1, there inside the root). "
+        "It bounds the step by lr * |g| / 0.1 while the squared average is still small, "
+        "which keeps the first updates of a fresh network tame.",
+    )
+    entropy_beta: float = Field(
+        default=1e-4, ge=0.0, description="Weight of the policy entropy bonus."
+    )
+    max_grad_norm: float | None = Field(
+        default=40.0,
+        gt=0.0,
+        description="Clip the global L2 norm of each network's gradient to this; null = off.",
+    )
+    value_loss_coef: float = Field(
+        default=0.5, gt=0.0, description="Scale of the critic's squared error (see class doc)."
+    )
+    checkpoint_every: int = Field(
+        default=100_000, ge=1, description="Save checkpoint.pt every this many global steps."
+    )
+    report_every: int = Field(
+        default=5_000, ge=1, description="Write a progress.csv row every this many global steps."
+    )
+
+
+def load_agent(path: str | Path) -> AgentConfig:
+    """Load an :class:`AgentConfig` from a YAML mapping; missing keys take the defaults.
+
+    Raises:
+        ConfigError: one line naming the file, the offending field and what is allowed.
+    """
+    path = Path(path)
+    try:
+        raw: Any = yaml.safe_load(path.read_text(encoding="utf-8"))
+    except OSError as exc:
+        raise ConfigError(f"{path}: cannot read agent file ({exc.strerror})") from exc
+    except yaml.YAMLError as exc:
+        first = str(exc).splitlines()[0] if str(exc) else "invalid YAML"
+        raise ConfigError(f"{path}: not valid YAML ({first})") from exc
+    if raw is None:
+        raw = {}
+    if not isinstance(raw, dict):
+        raise ConfigError(f"{path}: expected a mapping of agent fields, got {type(raw).__name__}")
+    return agent_from_dict(raw, source=str(path))
+
+
+def agent_from_dict(raw: dict[str, Any], source: str = "<agent>") -> AgentConfig:
+    """Validate a dict into an :class:`AgentConfig`; errors name ``source`` and the field."""
+    try:
+        return AgentConfig.model_validate(raw)
+    except ValidationError as exc:
+        raise ConfigError(f"{source}: {_describe(exc)}") from exc
+
+
+def _describe(exc: ValidationError) -> str:
+    """One line for the first validation error: field, problem, what is allowed."""
+    err = exc.errors()[0]
+    field = ".".join(str(part) for part in err["loc"]) or "<root>"
+    if err["type"] == "extra_forbidden":
+        allowed = ", ".join(AgentConfig.model_fields)
+        return f"unknown field '{field}' (allowed: {allowed})"
+    more = f" (+{exc.error_count() - 1} more)" if exc.error_count() > 1 else ""
+    return f"field '{field}': {err['msg']}, got {err.get('input')!r}{more}"

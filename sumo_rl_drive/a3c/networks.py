@@ -1,0 +1,86 @@
+"""Separate actor and critic MLPs of the paper (Appendix): input -> 500 -> 500 -> output, ReLU.
+
+The actor outputs, per action dimension, a mean ``(2/pi) * atan(z_mu)`` in (-1, 1) and a
+variance ``softplus(z_var) + variance_offset`` (the Gaussian's sigma is its square root).
+The critic outputs V(s) as a plain linear layer.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+
+import torch
+from torch import nn
+from torch.nn import functional as F
+
+from sumo_rl_drive.a3c.config import AgentConfig
+
+# Output layers start with small weights so the first policy is centred (mean ~ 0) and the
+# first value estimates are ~ 0, instead of whatever the default init happens to produce.
+_OUTPUT_INIT_SCALE = 0.1
+
+
+def _trunk(in_size: int, hidden_sizes: Sequence[int]) -> nn.Sequential:
+    """Hidden ``Linear -> ReLU`` stack, ``in_size -> hidden_sizes[0] -> ... -> hidden_sizes[-1]``."""
+    layers: list[nn.Module] = []
+    width = in_size
+    for size in hidden_sizes:
+        layers += [nn.Linear(width, size), nn.ReLU()]
+        width = size
+    return nn.Sequential(*layers)
+
+
+def _head(in_size: int, out_size: int) -> nn.Linear:
+    layer = nn.Linear(in_size, out_size)
+    with torch.no_grad():
+        layer.weight.mul_(_OUTPUT_INIT_SCALE)
+        layer.bias.zero_()
+    return layer
+
+
+class Actor(nn.Module):
+    """Gaussian policy. ``forward(obs: (..., obs_size)) -> (mean, var)``, each ``(..., action_size)``."""
+
+    def __init__(
+        self, obs_size: int, action_size: int, hidden_sizes: Sequence[int], variance_offset: float
+    ) -> None:
+        super().__init__()
+        self.obs_size = obs_size
+        self.action_size = action_size
+        self.variance_offset = variance_offset
+        self.trunk = _trunk(obs_size, hidden_sizes)
+        self.mean_head = _head(hidden_sizes[-1], action_size)
+        self.var_head = _head(hidden_sizes[-1], action_size)
+
+    def forward(self, obs: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+        h = self.trunk(obs)
+        mean = (2.0 / math.pi) * torch.atan(self.mean_head(h))
+        var = F.softplus(self.var_head(h)) + self.variance_offset
+        return mean, var
+
+
+class Critic(nn.Module):
+    """State value. ``forward(obs: (..., obs_size)) -> V(s): (...)`` in return units."""
+
+    def __init__(self, obs_size: int, hidden_sizes: Sequence[int]) -> None:
+        super().__init__()
+        self.obs_size = obs_size
+        self.trunk = _trunk(obs_size, hidden_sizes)
+        self.value_head = _head(hidden_sizes[-1], 1)
+
+    def forward(self, obs: torch.Tensor) -> torch.Tensor:
+        value: torch.Tensor = self.value_head(self.trunk(obs))
+        return value.squeeze(-1)
+
+
+def build_models(obs_size: int, action_size: int, agent: AgentConfig) -> tuple[Actor, Critic]:
+    """A fresh (actor, critic) pair for the given sizes and hyperparameters."""
+    actor = Actor(obs_size, action_size, agent.hidden_sizes, agent.variance_offset)
+    critic = Critic(obs_size, agent.hidden_sizes)
+    return actor, critic
+
+
+def gaussian(mean: torch.Tensor, var: torch.Tensor) -> torch.distributions.Normal:
+    """The per-dimension Gaussian of (mean, variance); unvalidated, so NaN flows through."""
+    return torch.distributions.Normal(mean, var.sqrt(), validate_args=False)

@@ -1,0 +1,104 @@
+"""RMSprop whose statistics live in shared memory, for Hogwild updates from worker processes.
+
+Update rule (non-centred, no momentum, no weight decay), identical to
+``torch.optim.RMSprop(params, lr, alpha, eps)``::
+
+    square_avg <- alpha * square_avg + (1 - alpha) * g^2
+    param      <- param - lr * g / (sqrt(square_avg) + eps)
+
+The state (``square_avg`` per parameter and a ``step`` count) is created as tensors in
+``__init__`` and moved to shared memory by :meth:`SharedRMSprop.share_memory`, which the
+trainer calls before any worker starts; every worker then steps the same statistics. The
+step count is a tensor (an int would break ``torch.optim``'s state handling) and is only
+informational: the non-centred rule has no bias correction. Workers update without a lock.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Iterable
+from typing import Any
+
+import torch
+
+
+class SharedRMSprop(torch.optim.Optimizer):
+    """RMSprop with shared-memory state. Build it on the shared model's parameters."""
+
+    def __init__(
+        self,
+        params: Iterable[torch.nn.Parameter],
+        lr: float,
+        alpha: float = 0.99,
+        eps: float = 0.1,
+    ) -> None:
+        if lr <= 0.0 or not 0.0 < alpha < 1.0 or eps <= 0.0:
+            raise ValueError(f"SharedRMSprop: need lr > 0, 0 < alpha < 1, eps > 0; got {lr}, "
+                             f"{alpha}, {eps}")
+        super().__init__(params, {"lr": lr, "alpha": alpha, "eps": eps})
+        for group in self.param_groups:
+            for p in group["params"]:
+                state = self.state[p]
+                state["step"] = torch.zeros((), dtype=torch.float32)
+                state["square_avg"] = torch.zeros_like(p, memory_format=torch.preserve_format)
+
+    def share_memory(self) -> SharedRMSprop:
+        """Move every state tensor to shared memory (call before the workers start)."""
+        for group in self.param_groups:
+            for p in group["params"]:
+                for value in self.state[p].values():
+                    if isinstance(value, torch.Tensor):
+                        value.share_memory_()
+        return self
+
+    def load_state_dict(self, state_dict: dict[str, Any]) -> None:
+        """Copy the saved statistics INTO the existing (shared) tensors.
+
+        Only the state is taken from ``state_dict``; ``lr``, ``alpha`` and ``eps`` stay the
+        ones this optimizer was built with (the agent config of the run that resumes).
+
+        Raises:
+            ValueError: the saved state does not match these parameters.
+        """
+        saved = state_dict.get("state")
+        groups = state_dict.get("param_groups")
+        if not isinstance(saved, dict) or not isinstance(groups, list):
+            raise ValueError("optimizer state: missing 'state' or 'param_groups'")
+        ids = [i for group in groups for i in group.get("params", [])]
+        params = [p for group in self.param_groups for p in group["params"]]
+        if len(ids) != len(params):
+            raise ValueError(f"optimizer state: {len(ids)} parameters saved, {len(params)} here")
+        with torch.no_grad():
+            for i, p in zip(ids, params, strict=True):
+                entry = saved.get(i)
+                if not isinstance(entry, dict):
+                    raise ValueError(f"optimizer state: no entry for parameter {i}")
+                for key in ("step", "square_avg"):
+                    value = entry.get(key)
+                    target = self.state[p][key]
+                    if not isinstance(value, torch.Tensor) or value.shape != target.shape:
+                        raise ValueError(
+                            f"optimizer state: parameter {i} '{key}' should be a tensor of "
+                            f"shape {tuple(target.shape)}"
+                        )
+                    target.copy_(value)
+
+    @torch.no_grad()
+    def step(self, closure: Callable[[], float] | None = None) -> float | None:  # type: ignore[override]
+        """One RMSprop update of every parameter that has a ``.grad``."""
+        loss = None
+        if closure is not None:
+            with torch.enable_grad():
+                loss = closure()
+        for group in self.param_groups:
+            lr, alpha, eps = group["lr"], group["alpha"], group["eps"]
+            for p in group["params"]:
+                if p.grad is None:
+                    continue
+                grad = p.grad
+                state = self.state[p]
+                state["step"].add_(1.0)
+                square_avg = state["square_avg"]
+                square_avg.mul_(alpha).addcmul_(grad, grad, value=1.0 - alpha)
+                avg = square_avg.sqrt().add_(eps)
+                p.addcdiv_(grad, avg, value=-lr)
+        return loss

@@ -1,0 +1,333 @@
+"""One A3C worker process: its own env, a local copy of the networks, Hogwild updates.
+
+Each worker loops: pull the shared weights, act for up to ``t_max`` steps (or to the end of
+the episode, or to the global step budget), compute n-step returns, back-propagate the
+losses on the local networks, copy the gradients into the shared networks (always a copy,
+never an alias; see :func:`copy_grads_to_shared`) and step the shared optimizers. Finished
+episodes and rollout statistics go to the trainer through the worker's own queue; the
+trainer is the only process that writes files.
+"""
+
+from __future__ import annotations
+
+import signal
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field
+from typing import Any, NamedTuple, Protocol
+
+import gymnasium
+import numpy as np
+import torch
+from torch import nn
+
+from sumo_rl_drive.a3c.config import AgentConfig
+from sumo_rl_drive.a3c.networks import Actor, Critic, build_models, gaussian
+from sumo_rl_drive.a3c.returns import advantages, bootstrap_value, n_step_returns
+from sumo_rl_drive.a3c.shared_rmsprop import SharedRMSprop
+from sumo_rl_drive.errors import TrainingError
+
+EnvFactory = Callable[[int], gymnasium.Env]
+"""``env_factory(seed) -> env``: picklable (module-level function or functools.partial)."""
+
+GradHandoff = Callable[[nn.Module, nn.Module], None]
+
+REQUIRED_INFO_KEYS = ("speed_kmh", "collision", "offroad", "sim_time_s")
+
+
+class EnvContractError(TrainingError):
+    """The env breaks the learner's contract (spaces, info keys): restarting cannot help."""
+
+
+class RolloutDone(NamedTuple):
+    """A worker applied one update: ``steps`` env steps covering ``sim_time_s`` [s]."""
+
+    slot: int
+    steps: int
+    sim_time_s: float
+
+
+class EpisodeDone(NamedTuple):
+    """A finished episode. ``global_step`` is the global step of its last env step."""
+
+    slot: int
+    global_step: int
+    steps: int
+    sim_time_s: float
+    ret: float
+    end: str
+    collisions: int
+    mean_speed_kmh: float
+
+
+class WorkerExit(NamedTuple):
+    """A worker stopped normally; ``peak_rss_kb`` is its ``ru_maxrss`` [KiB] (-1 unknown)."""
+
+    slot: int
+    peak_rss_kb: int
+
+
+class WorkerFailed(NamedTuple):
+    """A worker's env or update raised; ``fatal`` when a replacement would fail the same way."""
+
+    slot: int
+    error: str
+    fatal: bool
+
+
+class Counter(Protocol):
+    """The shared global step counter (``multiprocessing.Value('q', lock=Lock())``)."""
+
+    value: int
+
+    def get_lock(self) -> Any: ...
+
+
+class Flag(Protocol):
+    """A shared stop flag (``multiprocessing.RawValue('b')``): read without a lock."""
+
+    value: int
+
+
+@dataclass
+class SharedModels:
+    """The networks and optimizers in shared memory, built by the trainer before any worker."""
+
+    actor: Actor
+    critic: Critic
+    actor_opt: SharedRMSprop
+    critic_opt: SharedRMSprop
+
+
+@dataclass(frozen=True)
+class WorkerSpec:
+    """What one worker process needs besides the shared objects (all picklable)."""
+
+    slot: int
+    seed: int
+    env_factory: EnvFactory
+    agent: AgentConfig
+    obs_size: int
+    action_size: int
+    step_budget: int
+
+
+def derive_seed(run_seed: int, slot: int, launch: int) -> int:
+    """A 32-bit seed for worker ``slot``'s ``launch``-th process (replacements differ)."""
+    state = np.random.SeedSequence((run_seed, slot, launch)).generate_state(1, dtype=np.uint32)
+    return int(state[0])
+
+
+def reserve_step(counter: Counter, budget: int) -> int | None:
+    """Claim the next global step (1-based) under the counter's lock; ``None`` at the budget."""
+    with counter.get_lock():
+        if counter.value >= budget:
+            return None
+        counter.value += 1
+        return int(counter.value)
+
+
+def copy_grads_to_shared(local: nn.Module, shared: nn.Module) -> None:
+    """Set ``shared``'s gradients to copies of ``local``'s (``None`` where local has none).
+
+    Always copies, so the shared ``.grad`` never aliases a local tensor that
+    ``zero_grad(set_to_none=True)`` would later orphan (SPEC section 9).
+    """
+    for lp, sp in zip(local.parameters(), shared.parameters(), strict=True):
+        if lp.grad is None:
+            sp.grad = None
+        elif sp.grad is None or sp.grad.shape != lp.grad.shape:
+            sp.grad = lp.grad.detach().clone()
+        else:
+            sp.grad.copy_(lp.grad)
+
+
+def sync_local(local: nn.Module, shared: nn.Module) -> None:
+    """Copy the shared weights into the local network."""
+    local.load_state_dict(shared.state_dict())
+
+
+def apply_gradients(
+    local: nn.Module,
+    shared: nn.Module,
+    optimizer: torch.optim.Optimizer,
+    max_grad_norm: float | None,
+    handoff: GradHandoff = copy_grads_to_shared,
+) -> None:
+    """Clip ``local``'s gradient norm, hand the gradients to ``shared``, step ``optimizer``."""
+    if max_grad_norm is not None:
+        nn.utils.clip_grad_norm_(local.parameters(), max_grad_norm)
+    handoff(local, shared)
+    optimizer.step()
+
+
+class UpdateStats(NamedTuple):
+    """Losses of one update (sums over the rollout's steps)."""
+
+    policy_loss: float
+    value_loss: float
+    entropy: float
+
+
+def a3c_update(
+    obs: torch.Tensor,
+    actions: torch.Tensor,
+    rewards: Sequence[float],
+    bootstrap: float,
+    actor: Actor,
+    critic: Critic,
+    shared: SharedModels,
+    agent: AgentConfig,
+    handoff: GradHandoff = copy_grads_to_shared,
+) -> UpdateStats:
+    """One A3C update from a rollout, applied to the shared networks.
+
+    Args:
+        obs: ``(T, obs_size)`` states ``s_0 .. s_{T-1}``.
+        actions: ``(T, action_size)`` sampled, UNclipped actions (the log-prob is theirs).
+        rewards: ``T`` rewards.
+        bootstrap: ``V(s_T)``, or 0 if ``s_T`` is terminal.
+    """
+    returns_np = n_step_returns(rewards, bootstrap, agent.gamma)
+    mean, var = actor(obs)
+    dist = gaussian(mean, var)
+    log_prob = dist.log_prob(actions).sum(-1)
+    entropy = dist.entropy().sum(-1)
+    values = critic(obs)
+    adv = torch.as_tensor(advantages(returns_np, values.detach().numpy()), dtype=torch.float32)
+    returns = torch.as_tensor(returns_np, dtype=torch.float32)
+    policy_loss = -(log_prob * adv).sum() - agent.entropy_beta * entropy.sum()
+    value_loss = agent.value_loss_coef * (returns - values).pow(2).sum()
+    actor.zero_grad()
+    critic.zero_grad()
+    policy_loss.backward()
+    value_loss.backward()
+    apply_gradients(actor, shared.actor, shared.actor_opt, agent.max_grad_norm, handoff)
+    apply_gradients(critic, shared.critic, shared.critic_opt, agent.max_grad_norm, handoff)
+    return UpdateStats(float(policy_loss), float(value_loss), float(entropy.mean()))
+
+
+@dataclass
+class _Episode:
+    """Running statistics of the current episode."""
+
+    steps: int = 0
+    ret: float = 0.0
+    speed_sum_kmh: float = 0.0
+    collisions: int = 0
+    sim_time_s: float = 0.0
+    _colliding: bool = field(default=False, repr=False)
+
+    def add(self, reward: float, info: dict[str, Any]) -> float:
+        """Record one step; returns the simulated time it covered [s]."""
+        missing = [k for k in REQUIRED_INFO_KEYS if k not in info]
+        if missing:
+            raise EnvContractError(f"env info lacks {missing} (needs {list(REQUIRED_INFO_KEYS)})")
+        self.steps += 1
+        self.ret += reward
+        self.speed_sum_kmh += float(info["speed_kmh"])
+        colliding = bool(info["collision"])
+        self.collisions += int(colliding and not self._colliding)
+        self._colliding = colliding
+        sim_time = float(info["sim_time_s"])
+        dt, self.sim_time_s = sim_time - self.sim_time_s, sim_time
+        return dt
+
+    def finish(self, slot: int, global_step: int, info: dict[str, Any], truncated: bool) -> EpisodeDone:
+        if info["collision"]:
+            end = "collision"
+        elif info["offroad"]:
+            end = "offroad"
+        else:
+            end = "time_limit" if truncated else "terminated"
+        return EpisodeDone(slot, global_step, self.steps, self.sim_time_s, self.ret, end,
+                           self.collisions, self.speed_sum_kmh / max(self.steps, 1))
+
+
+def peak_rss_kb() -> int:
+    """This process's peak resident set size [KiB], or -1 where ``resource`` is missing."""
+    try:
+        import resource
+    except ImportError:  # not on POSIX
+        return -1
+    return int(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss)
+
+
+def run_worker(spec: WorkerSpec, shared: SharedModels, counter: Counter, stop: Flag,
+               queue: Any) -> None:
+    """Process entry point: train until the budget or the stop flag, then report and exit."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)  # the trainer handles Ctrl-C and stops us
+    torch.set_num_threads(1)
+    try:
+        _train_loop(spec, shared, counter, stop, queue)
+    except Exception as exc:
+        error = f"{type(exc).__name__}: {exc}".splitlines()[0]
+        queue.put(WorkerFailed(spec.slot, error, isinstance(exc, EnvContractError)))
+        raise
+    queue.put(WorkerExit(spec.slot, peak_rss_kb()))
+
+
+def _check_spaces(env: gymnasium.Env, spec: WorkerSpec) -> tuple[np.ndarray, np.ndarray]:
+    space = env.action_space
+    if not isinstance(space, gymnasium.spaces.Box) or space.shape != (spec.action_size,):
+        raise EnvContractError(f"action space must be Box of shape ({spec.action_size},), "
+                               f"got {space}")
+    obs_space = env.observation_space
+    if obs_space.shape != (spec.obs_size,):
+        raise EnvContractError(f"observation shape must be ({spec.obs_size},), "
+                               f"got {obs_space.shape}")
+    return space.low.astype(np.float32), space.high.astype(np.float32)
+
+
+def _train_loop(spec: WorkerSpec, shared: SharedModels, counter: Counter, stop: Flag,
+                queue: Any) -> None:
+    agent = spec.agent
+    torch.manual_seed(spec.seed)
+    noise = torch.Generator().manual_seed(spec.seed)
+    actor, critic = build_models(spec.obs_size, spec.action_size, agent)
+    env = spec.env_factory(spec.seed)
+    try:
+        low, high = _check_spaces(env, spec)
+        env.action_space.seed(spec.seed)
+        obs, _ = env.reset(seed=spec.seed)
+        if np.shape(obs) != (spec.obs_size,):
+            raise EnvContractError(f"reset() returned obs of shape {np.shape(obs)}, "
+                                   f"expected ({spec.obs_size},)")
+        episode = _Episode()
+        budget_left = True
+        while budget_left and not stop.value:
+            sync_local(actor, shared.actor)
+            sync_local(critic, shared.critic)
+            obs_list: list[torch.Tensor] = []
+            act_list: list[torch.Tensor] = []
+            rewards: list[float] = []
+            sim_dt, terminated, ended = 0.0, False, False
+            for _ in range(agent.t_max):
+                gstep = reserve_step(counter, spec.step_budget)
+                if gstep is None:
+                    budget_left = False
+                    break
+                obs_t = torch.as_tensor(obs, dtype=torch.float32)
+                with torch.no_grad():
+                    mean, var = actor(obs_t)
+                    raw = mean + var.sqrt() * torch.randn(mean.shape, generator=noise)
+                action = np.clip(raw.numpy(), low, high)
+                obs, reward, terminated, truncated, info = env.step(action)
+                obs_list.append(obs_t)
+                act_list.append(raw)
+                rewards.append(float(reward))
+                sim_dt += episode.add(float(reward), info)
+                if terminated or truncated:
+                    queue.put(episode.finish(spec.slot, gstep, info, bool(truncated)))
+                    ended = True
+                    break
+            if rewards:
+                with torch.no_grad():
+                    v_last = float(critic(torch.as_tensor(obs, dtype=torch.float32)))
+                a3c_update(torch.stack(obs_list), torch.stack(act_list), rewards,
+                           bootstrap_value(bool(terminated), v_last), actor, critic, shared, agent)
+                queue.put(RolloutDone(spec.slot, len(rewards), sim_dt))
+            if ended:
+                obs, _ = env.reset()
+                episode = _Episode()
+    finally:
+        env.close()

@@ -1,0 +1,200 @@
+"""``sumo_rl_drive/HighwayCruise-v0``: highway cruising on a SUMO ring (SPEC §2-4).
+
+One ``step`` is one co-simulation step: the action ``(a_x, a_y) ∈ [-1, 1]²`` is scaled
+to a local-frame acceleration [m/s²], the controller and vehicle model move the ego, the
+bridge writes its pose into SUMO and advances it, and the env reads the surroundings,
+checks collision and leaving the road, and scores the step with the scenario's reward.
+"""
+
+from __future__ import annotations
+
+import math
+from functools import lru_cache
+from pathlib import Path
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+
+from sumo_rl_drive.env.observation import (
+    CLIP,
+    OBS_SIZE,
+    Surroundings,
+    build_observation,
+    surroundings,
+    wrap_angle,
+)
+from sumo_rl_drive.reward.items import StepData
+from sumo_rl_drive.routes import TrafficPlan, plan_traffic
+from sumo_rl_drive.scenario import CAR_LENGTH_M, Scenario, load_scenario
+from sumo_rl_drive.sim.bridge import Snapshot, SumoBridge
+from sumo_rl_drive.sim.footprint import lateral_extent, overlap
+from sumo_rl_drive.sim.road import Projection, RoadGeometry
+from sumo_rl_drive.vehicle.controller import EgoVehicle
+from sumo_rl_drive.vehicle.model import KinematicBicycle, VehicleState
+
+CAR_WIDTH_M = 1.8  # SUMO's default passenger width, the background cars' [m]
+
+
+@lru_cache(maxsize=8)
+def road_geometry(net_file: Path) -> RoadGeometry:
+    """The geometry of a network file, parsed once per process."""
+    return RoadGeometry.from_net_file(net_file)
+
+
+class HighwayCruiseEnv(gym.Env[np.ndarray, np.ndarray]):
+    """Gymnasium env around one SUMO simulation (started on the first ``reset``)."""
+
+    metadata = {"render_modes": ["rgb_array"], "render_fps": 10}
+
+    def __init__(self, scenario: str | Path | Scenario = "routes/highway.yaml", render_mode: str | None = None):
+        self.scenario = scenario if isinstance(scenario, Scenario) else load_scenario(scenario)
+        if render_mode is not None and render_mode not in self.metadata["render_modes"]:
+            raise ValueError(f"render_mode {render_mode!r}: allowed {self.metadata['render_modes']}")
+        self.render_mode = render_mode
+        self.geometry = road_geometry(self.scenario.network_path)
+        self.reward_spec = self.scenario.reward_spec()
+        self.params = self.scenario.ego.vehicle_params()
+        self.ego = EgoVehicle(KinematicBicycle(self.params))
+        scale = self.scenario.ego.action_scale
+        self.action_scale = np.array([scale.accel_x, scale.accel_y])  # [m/s²]
+        self.dt = self.scenario.episode.step_length_s
+        self.max_steps = self.scenario.episode.max_steps
+        self.action_space = gym.spaces.Box(-1.0, 1.0, shape=(2,), dtype=np.float32)
+        self.observation_space = gym.spaces.Box(-CLIP, CLIP, shape=(OBS_SIZE,), dtype=np.float32)
+        self.bridge = SumoBridge(self.scenario, self.geometry, self.params.length, self.params.width)
+        self._episode = 0
+        self._steps = 0
+        self._t0 = 0.0
+        self._prev_accel = (0.0, 0.0)
+        self._snapshot: Snapshot | None = None
+        self._near: Surroundings | None = None
+        self._proj: Projection | None = None
+        self.plan: TrafficPlan | None = None
+
+    # ------------------------------------------------------------------ gym API
+    def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None) -> tuple[np.ndarray, dict[str, Any]]:
+        super().reset(seed=seed)
+        if seed is not None or not self.bridge.running:
+            # SUMO's own seed, derived from the env's: a fresh simulation per explicit seed.
+            self.bridge.start(int(self.np_random.integers(2**31 - 1)))
+            self._episode = 0
+        self._episode += 1
+        plan = plan_traffic(self.scenario, self.geometry, self.np_random, tag=f"e{self._episode}")
+        self.plan = plan
+        d = self.geometry.lane_centre_d(plan.ego.lane)
+        x, y, heading = self.geometry.point_at(plan.ego.s, d)
+        self.ego.reset(VehicleState(x, y, heading, plan.ego.speed))
+        snap = self.bridge.reset(plan, x, y, heading)
+        self._t0 = snap.time - self.dt
+        self._steps = 0
+        self._prev_accel = (0.0, 0.0)
+        obs, _, info = self._observe(snap, 0.0, 0.0)
+        return obs, info
+
+    def step(self, action: np.ndarray) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:
+        if self._snapshot is None:
+            raise RuntimeError("call reset() before step()")
+        act = np.asarray(action, dtype=float).reshape(-1)
+        if act.shape != (2,):
+            raise ValueError(f"action must have shape (2,), got {np.shape(action)}")
+        if not np.all(np.isfinite(act)):
+            raise ValueError(f"action must be finite, got {act.tolist()}")
+        a_x, a_y = (np.clip(act, -1.0, 1.0) * self.action_scale).tolist()
+        state = self.ego.step(a_x, a_y, self.dt)
+        snap = self.bridge.step(state.x, state.y, state.yaw)
+        self._steps += 1
+        obs, terms, info = self._observe(snap, a_x, a_y)
+        terminated = bool(info["collision"] or info["offroad"])
+        truncated = not terminated and self._steps >= self.max_steps
+        reward = self.reward_spec.reward(terms, terminated)
+        self._prev_accel = (a_x, a_y)
+        if terminated:
+            self._snapshot = None  # a finished episode needs a reset
+        return obs, float(reward), terminated, truncated, info
+
+    def render(self) -> np.ndarray | None:
+        if self.render_mode != "rgb_array":
+            return None
+        from sumo_rl_drive.env.render import draw_frame
+
+        return draw_frame(self.geometry, self.ego.state, self.params, self._last_cars())
+
+    def close(self) -> None:
+        self.bridge.close()
+        self._snapshot = None
+
+    # ------------------------------------------------------------------ hooks
+    def _observe(self, snap: Snapshot, a_x: float, a_y: float) -> tuple[np.ndarray, float, dict[str, Any]]:
+        state = self.ego.state
+        proj = self.geometry.project(state.x, state.y)
+        p = self.geometry.lane_offset(proj.d)
+        lane = 0 if p < 0 else 1
+        near = surroundings(state, self.params.length, lane, snap.cars)
+        obs = build_observation(self.geometry, state, proj, near)
+        heading_error = wrap_angle(state.yaw - proj.road_heading)
+        collision = snap.sumo_collision or self._overlaps(state, near, snap)
+        offroad = self._offroad(proj.d, heading_error)
+        data = StepData(
+            speed_kmh=state.v_x * 3.6,
+            lateral_speed=state.v_y,
+            lane_offset=p,
+            heading_error=heading_error,
+            accel_x=a_x,
+            accel_y=a_y,
+            prev_accel_x=self._prev_accel[0],
+            prev_accel_y=self._prev_accel[1],
+            dt=self.dt,
+            others_xy=near.xy,
+            others_rel_speed=near.rel_speed,
+            leader_gap_m=near.leader_gap_m,
+        )
+        terms = self.reward_spec.evaluate(data)
+        self._snapshot, self._near, self._proj = snap, near, proj
+        info = {
+            "speed_kmh": data.speed_kmh,
+            "lane_offset": p,
+            "lane_index": lane,
+            "collision": bool(collision),
+            "offroad": bool(offroad),
+            "sim_time_s": round(snap.time - self._t0, 6),
+            "ring_s": proj.s,
+            "heading_error": heading_error,
+            "leader_gap_m": near.leader_gap_m,
+            "accel_x": a_x,
+            "accel_y": a_y,
+            "reward_tmp": terms.r_tmp,
+            "items": terms.items,
+            "evaluation": terms.evaluation,
+        }
+        return obs, terms.r_tmp, info
+
+    def _overlaps(self, state: VehicleState, near: Surroundings, snap: Snapshot) -> bool:
+        reach = (self.params.length + CAR_LENGTH_M) / 2 + 1.0
+        ego = (state.x, state.y, state.yaw, self.params.length, self.params.width)
+        for vid, (x, y) in zip(near.ids, near.xy):
+            if abs(x) < reach and abs(y) < 3.0:
+                car = snap.cars[vid]
+                cx = car.x - CAR_LENGTH_M / 2 * math.cos(car.heading)
+                cy = car.y - CAR_LENGTH_M / 2 * math.sin(car.heading)
+                if overlap(ego, (cx, cy, car.heading, CAR_LENGTH_M, CAR_WIDTH_M)):
+                    return True
+        return False
+
+    def _offroad(self, d: float, heading_error: float) -> bool:
+        lo, hi = lateral_extent(d, heading_error, self.params.length, self.params.width)
+        return lo < -self.geometry.half_width or hi > self.geometry.half_width
+
+    def _last_cars(self) -> dict[str, Any]:
+        return self._snapshot.cars if self._snapshot is not None else {}
+
+    # ------------------------------------------------------------------ helpers
+    @property
+    def episode_steps(self) -> int:
+        """Steps taken in the current episode."""
+        return self._steps
+
+    @property
+    def surroundings(self) -> Surroundings | None:
+        """The cars observed at the last step."""
+        return self._near

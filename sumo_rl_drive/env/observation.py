@@ -1,0 +1,108 @@
+"""The observation vector (SPEC §4, after the paper's Table 1) and its scaling.
+
+Layout (``OBS_SIZE`` = 54 floats, each scaled to about [-1, 1] and clipped to ±``CLIP``):
+
+==========  =====  ==============================================  ===================
+slice       count  item                                            scaling
+==========  =====  ==============================================  ===================
+[0]         1      heading error (ego heading − road heading)      / (π/4) rad
+[1:3]       2      v_x, v_y in the ego's local frame               / 40 m/s, / 5 m/s
+[3]         1      track position p (-1 traveling-side edge, +1)   as is
+[4:14]      10     road-edge distance along rays −90°…+90° by 20°  / 200 m (capped)
+[14:54]     4×10   nearest cars ≤ 200 m, by distance: presence,    1/0, / 100 m, / 7 m
+                   x, y (ego frame, centre to centre), relative    (2 lanes), / 20 m/s
+                   speed (theirs − ego's); empty slots all zero
+==========  =====  ==============================================  ===================
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from sumo_rl_drive.scenario import CAR_LENGTH_M
+from sumo_rl_drive.sim.bridge import CarState
+from sumo_rl_drive.sim.road import Projection, RoadGeometry
+from sumo_rl_drive.vehicle.model import VehicleState
+
+N_RAYS = 10
+RAY_ANGLES = np.deg2rad(np.arange(-90.0, 91.0, 20.0))  # 10 rays [rad]
+RAY_RANGE_M = 200.0
+N_CARS = 10
+CAR_RANGE_M = 200.0
+OBS_SIZE = 4 + N_RAYS + 4 * N_CARS
+CLIP = 5.0
+
+HEADING_SCALE = math.pi / 4  # [rad]
+VX_SCALE = 40.0  # [m/s]
+VY_SCALE = 5.0  # [m/s]
+X_SCALE = 100.0  # [m]
+Y_SCALE = 7.0  # [m]
+REL_SPEED_SCALE = 20.0  # [m/s]
+
+
+@dataclass(frozen=True)
+class Surroundings:
+    """The observed cars in the ego frame, nearest first, plus the leader gap."""
+
+    ids: tuple[str, ...]
+    xy: np.ndarray  # (n, 2) centre offsets in the ego frame (x forward, y left) [m]
+    rel_speed: np.ndarray  # (n,) their speed minus the ego's [m/s]
+    lanes: tuple[int, ...]  # their SUMO lane index
+    leader_gap_m: float  # bumper gap to the nearest car ahead in the ego's lane, inf if none
+
+
+def wrap_angle(a: float) -> float:
+    """Angle wrapped to [-π, π) [rad]."""
+    return (a + math.pi) % (2 * math.pi) - math.pi
+
+
+def surroundings(
+    ego: VehicleState, ego_length: float, ego_lane: int, cars: dict[str, CarState]
+) -> Surroundings:
+    """The ``N_CARS`` nearest cars within ``CAR_RANGE_M`` of the ego's centre."""
+    c, s = math.cos(ego.yaw), math.sin(ego.yaw)
+    rows = []
+    half_car = CAR_LENGTH_M / 2
+    for vid, car in cars.items():
+        cx = car.x - half_car * math.cos(car.heading) - ego.x
+        cy = car.y - half_car * math.sin(car.heading) - ego.y
+        dist2 = cx * cx + cy * cy
+        if dist2 <= CAR_RANGE_M * CAR_RANGE_M:
+            rows.append((dist2, vid, c * cx + s * cy, -s * cx + c * cy, car.speed - ego.speed, car.lane))
+    rows.sort()
+    rows = rows[:N_CARS]
+    gap = math.inf
+    for _, _, x, _, _, lane in rows:
+        if lane == ego_lane and x > 0:
+            gap = min(gap, x - (ego_length + CAR_LENGTH_M) / 2)
+    n = len(rows)
+    xy = np.array([[r[2], r[3]] for r in rows], dtype=float).reshape(n, 2)
+    rel = np.array([r[4] for r in rows], dtype=float)
+    return Surroundings(tuple(r[1] for r in rows), xy, rel, tuple(r[5] for r in rows), gap)
+
+
+def build_observation(
+    geometry: RoadGeometry, ego: VehicleState, proj: Projection, near: Surroundings
+) -> np.ndarray:
+    """The scaled observation vector, float32 of shape (OBS_SIZE,)."""
+    obs = np.zeros(OBS_SIZE, dtype=np.float32)
+    obs[0] = wrap_angle(ego.yaw - proj.road_heading) / HEADING_SCALE
+    obs[1] = ego.v_x / VX_SCALE
+    obs[2] = ego.v_y / VY_SCALE
+    obs[3] = geometry.lane_offset(proj.d)
+    obs[4 : 4 + N_RAYS] = geometry.ray_distances(
+        ego.x, ego.y, ego.yaw, RAY_ANGLES, RAY_RANGE_M, s=proj.s
+    ) / RAY_RANGE_M
+    n = len(near.ids)
+    if n:
+        cars = np.zeros((n, 4))
+        cars[:, 0] = 1.0
+        cars[:, 1] = near.xy[:, 0] / X_SCALE
+        cars[:, 2] = near.xy[:, 1] / Y_SCALE
+        cars[:, 3] = near.rel_speed / REL_SPEED_SCALE
+        obs[4 + N_RAYS : 4 + N_RAYS + 4 * n] = cars.ravel()
+    np.clip(obs, -CLIP, CLIP, out=obs)
+    return obs

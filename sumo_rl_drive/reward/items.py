@@ -1,0 +1,144 @@
+"""Evaluation items ``f_k(s, a, s')``: what one env step knows, reduced to one float each.
+
+Each item is a plain function of :class:`StepData` registered in :data:`ITEMS` with a
+one-line description and its unit. Items never return NaN for finite input; "no car"
+cases give ``inf`` (gaps, headways, TTC) or 0 (risk), which the evaluation functions
+map sanely (e.g. ``lower_threshold(inf) == 1``).
+
+``risk`` corrects a typo in the paper: it prints ``exp(x²/400 + y²/3)``; the minus sign
+is missing (risk must fall with distance; one car 30 m ahead in the lane gives
+``exp(-2.25) ≈ 0.105``).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import numpy as np
+
+KMH_PER_MS = 3.6
+"""[km/h] per [m/s]."""
+
+SPEED_EPS_MS = 1e-3
+"""[m/s] below this ego speed the time headway is taken as infinite."""
+
+LANE_HALF_WIDTH_M = 1.75
+"""[m] half a lane: other cars with |y| below this are in the ego's lane band (for TTC)."""
+
+
+@dataclass(frozen=True)
+class StepData:
+    """What one env step knows, for computing evaluation items."""
+
+    speed_kmh: float  # ego v_x in the local frame [km/h]
+    lateral_speed: float  # ego v_y in the local frame [m/s]
+    # p: -1 traveling-lane-side road edge, +1 passing-lane-side edge, lane centres ±0.5
+    lane_offset: float
+    heading_error: float  # ego heading minus road direction [rad]
+    accel_x: float  # actor output, scaled [m/s²]
+    accel_y: float  # actor output, scaled [m/s²]
+    prev_accel_x: float  # previous step's accel_x [m/s²] (0 at episode start)
+    prev_accel_y: float  # [m/s²]
+    dt: float  # step length [s]
+    others_xy: np.ndarray  # (n, 2) observed cars (x forward, y left) in the ego frame [m], n ≤ 10
+    others_rel_speed: np.ndarray  # (n,) their speed minus the ego's [m/s]
+    # bumper-to-bumper gap to the nearest car ahead in the ego's lane [m], inf if none
+    leader_gap_m: float
+
+
+@dataclass(frozen=True)
+class Item:
+    """One evaluation item: ``compute(data)`` gives its value in ``unit``."""
+
+    name: str
+    description: str
+    unit: str
+    compute: Callable[[StepData], float]
+
+
+def _jerk(accel: float, prev: float, dt: float) -> float:
+    if not dt > 0.0:
+        raise ValueError(f"StepData.dt must be > 0 [s] to compute jerk, got {dt}")
+    return (accel - prev) / dt
+
+
+def risk(data: StepData) -> float:
+    """``Σ_k exp(-(x_k²/400 + y_k²/3))`` over the observed cars [1]; 0 with none."""
+    total = 0.0
+    for x, y in data.others_xy.reshape(-1, 2).tolist():
+        total += math.exp(-(x * x / 400.0 + y * y / 3.0))
+    return total
+
+
+def time_headway_s(data: StepData) -> float:
+    """Gap to the leader divided by the ego speed [s]; inf if no leader or ego ≈ standing."""
+    speed_ms = data.speed_kmh / KMH_PER_MS
+    if math.isinf(data.leader_gap_m) or speed_ms < SPEED_EPS_MS:
+        return math.inf
+    return float(data.leader_gap_m) / speed_ms
+
+
+def min_ttc_s(data: StepData) -> float:
+    """Smallest time-to-collision [s] with a closing car ahead in the lane band; inf if none.
+
+    Uses the centre-to-centre distance ``x_k`` (the ego frame has no car lengths):
+    ``TTC_k = x_k / -Δv_k`` for cars with ``x_k > 0``, ``|y_k| < 1.75`` m and ``Δv_k < 0``.
+    """
+    best = math.inf
+    xy = data.others_xy.reshape(-1, 2).tolist()
+    for (x, y), dv in zip(xy, data.others_rel_speed.reshape(-1).tolist(), strict=True):
+        if x > 0.0 and abs(y) < LANE_HALF_WIDTH_M and dv < 0.0:
+            best = min(best, x / -dv)
+    return best
+
+
+ITEMS: dict[str, Item] = {
+    it.name: it
+    for it in (
+        Item("speed_kmh", "ego speed v_x along its heading", "km/h", lambda d: d.speed_kmh),
+        Item("lateral_speed", "ego speed v_y across its heading", "m/s", lambda d: d.lateral_speed),
+        Item(
+            "lane_offset",
+            "track position p: -1/+1 traveling-/passing-side road edge, lanes at ±0.5",
+            "1",
+            lambda d: d.lane_offset,
+        ),
+        Item("heading_error", "ego heading minus road direction", "rad", lambda d: d.heading_error),
+        Item("accel_x", "actor's longitudinal acceleration output", "m/s²", lambda d: d.accel_x),
+        Item("accel_y", "actor's lateral acceleration output", "m/s²", lambda d: d.accel_y),
+        Item(
+            "jerk_x",
+            "change of accel_x per second",
+            "m/s³",
+            lambda d: _jerk(d.accel_x, d.prev_accel_x, d.dt),
+        ),
+        Item(
+            "jerk_y",
+            "change of accel_y per second",
+            "m/s³",
+            lambda d: _jerk(d.accel_y, d.prev_accel_y, d.dt),
+        ),
+        Item("risk", "Σ_k exp(-(x_k²/400 + y_k²/3)) over observed cars", "1", risk),
+        Item(
+            "leader_gap_m",
+            "bumper-to-bumper gap to the car ahead in lane (inf if none)",
+            "m",
+            lambda d: d.leader_gap_m,
+        ),
+        Item(
+            "time_headway_s",
+            "leader gap / ego speed (inf if no leader or standing)",
+            "s",
+            time_headway_s,
+        ),
+        Item(
+            "min_ttc_s",
+            "min time-to-collision with closing cars ahead, |y| < 1.75 m (inf if none)",
+            "s",
+            min_ttc_s,
+        ),
+    )
+}
+"""Every evaluation item by name."""

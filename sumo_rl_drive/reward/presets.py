@@ -1,0 +1,73 @@
+"""Named reward presets of the paper (SPEC §5), in the inline scenario-file shape.
+
+Each preset is exactly what a scenario file may hold under ``reward:``, so a user can copy
+one and edit it. Items: ``speed_kmh`` [km/h], ``lane_offset`` p [1], ``accel_x`` and
+``accel_y`` actor outputs [m/s²], ``risk`` [1] (see :mod:`sumo_rl_drive.reward.items`).
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+HIGHWAY_PAPER: dict[str, Any] = {
+    "gamma": 0.99,
+    "terms": [
+        {
+            "item": "speed_kmh",
+            "function": "asymmetric_target",
+            "params": {"o": 110.0, "alpha_below": 2000.0, "alpha_above": 1000.0},
+        },
+        {
+            "item": "lane_offset",
+            "function": "two_targets",
+            "params": {
+                "o1": -0.5,
+                "o2": 0.5,
+                "alphas": (0.05, 0.04, 0.04, 0.05),
+                "k1": 0.95,
+                "k2": 0.9,
+            },
+        },
+        {
+            "item": "accel_x",
+            "function": "band",
+            "params": {"tau_low": -1.0, "tau_high": 1.0, "alpha_low": 30.0, "alpha_high": 30.0},
+        },
+        {
+            "item": "accel_y",
+            "function": "band",
+            "params": {"tau_low": -5.0, "tau_high": 5.0, "alpha_low": 30.0, "alpha_high": 30.0},
+        },
+        {"item": "risk", "function": "target", "params": {"o": 0.0, "alpha": 0.1}},
+    ],
+}
+"""Highway cruising: 110 km/h in the traveling lane (p = -0.5), gentle actions, low risk."""
+
+CIRCUIT_PAPER: dict[str, Any] = {
+    "gamma": 0.99,
+    "terms": [
+        {"item": "speed_kmh", "function": "target", "params": {"o": 250.0, "alpha": 20000.0}},
+        {
+            "item": "lane_offset",
+            "function": "band",
+            "params": {"tau_low": -0.5, "tau_high": 0.5, "alpha_low": 0.2, "alpha_high": 0.2},
+        },
+        {
+            "item": "accel_x",
+            "function": "band",
+            "params": {"tau_low": -30.0, "tau_high": 10.0, "alpha_low": 20.0, "alpha_high": 20.0},
+        },
+        {
+            "item": "accel_y",
+            "function": "band",
+            "params": {"tau_low": -40.0, "tau_high": 40.0, "alpha_low": 20.0, "alpha_high": 20.0},
+        },
+    ],
+}
+"""Circuit driving (no other cars, so no risk term): 250 km/h, near the centre line."""
+
+PRESETS: dict[str, dict[str, Any]] = {
+    "highway-paper": HIGHWAY_PAPER,
+    "circuit-paper": CIRCUIT_PAPER,
+}
+"""Every preset by the name a scenario file uses (``reward: highway-paper``)."""

@@ -1,0 +1,238 @@
+"""Scenario files: one YAML file per traffic setting, validated when loaded.
+
+A scenario names the network and driving side, the traffic of each lane, the ego's
+start, action scales and vehicle, the episode and step length, the reward and the seed.
+Every field maps one to one onto the frozen models below; an unknown key, a wrong type,
+an out-of-range value or a missing network is a :class:`ConfigError` whose one-line
+message names the file, the field and what is allowed.
+"""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+from typing import Any, Literal
+
+import yaml
+from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
+
+from sumo_rl_drive.errors import ConfigError
+from sumo_rl_drive.network import DrivingSide
+from sumo_rl_drive.reward import RewardSpec, load_reward
+from sumo_rl_drive.vehicle.model import VehicleParams
+
+#: Background car footprint and car-following parameters (SUMO Krauss) [m, m, s].
+CAR_LENGTH_M = 5.0
+CAR_MIN_GAP_M = 2.5
+CAR_TAU_S = 1.0
+
+Range = tuple[float, float]
+
+
+class _Model(BaseModel):
+    model_config = ConfigDict(extra="forbid", frozen=True)
+
+
+class NetworkConfig(_Model):
+    """Which built ring network to drive on."""
+
+    file: Path = Field(description="the .net.xml, relative to the scenario file")
+    driving_side: DrivingSide = Field("left", description="'left' (paper, Japan) or 'right'")
+
+
+class LaneTraffic(_Model):
+    """Background traffic of one lane: every car cruises at the lane's speed."""
+
+    speed_kmh: float = Field(gt=0, le=200, description="cruising speed [km/h]")
+    density_per_km: float | Range = Field(
+        description="cars per km of lane, or [low, high] drawn uniformly per episode"
+    )
+
+    @field_validator("density_per_km")
+    @classmethod
+    def _density(cls, v: float | Range) -> float | Range:
+        lo, hi = (v, v) if isinstance(v, (int, float)) else v
+        if lo < 0 or hi < lo:
+            raise ValueError("must be >= 0 (a range as [low, high] with low <= high)")
+        return v
+
+    @model_validator(mode="after")
+    def _fits(self) -> LaneTraffic:
+        hi = self.density_range[1]
+        if hi > self.max_density_per_km:
+            raise ValueError(
+                f"density_per_km {hi:g} is more cars than fit at {self.speed_kmh:g} km/h: "
+                f"allowed up to {self.max_density_per_km:.1f} (car + min gap + {CAR_TAU_S:g} s headway)"
+            )
+        return self
+
+    @property
+    def density_range(self) -> Range:
+        """(low, high) density [cars/km]."""
+        d = self.density_per_km
+        return (float(d), float(d)) if isinstance(d, (int, float)) else (float(d[0]), float(d[1]))
+
+    @property
+    def max_density_per_km(self) -> float:
+        """Densest spacing at which SUMO can insert every car at this speed [cars/km]."""
+        return 1000.0 / (CAR_LENGTH_M + CAR_MIN_GAP_M + CAR_TAU_S * self.speed_kmh / 3.6)
+
+
+class TrafficConfig(_Model):
+    """Per-lane background traffic."""
+
+    traveling: LaneTraffic = Field(description="lane 0, the slow lane")
+    passing: LaneTraffic = Field(description="lane 1, the fast lane")
+
+
+class EgoStart(_Model):
+    """Where the ego starts: a value, or 'random' (drawn from the episode's RNG)."""
+
+    lane: Literal["traveling", "passing", "random"] = "traveling"
+    position_m: float | Literal["random"] = Field(
+        "random", description="ring coordinate of the start [m], or 'random'"
+    )
+    speed_kmh: float | Range | Literal["random"] = Field(
+        100.0, description="start speed [km/h], [low, high], or 'random' (60-120)"
+    )
+
+    @field_validator("speed_kmh")
+    @classmethod
+    def _speed(cls, v: Any) -> Any:
+        vals = [v] if isinstance(v, (int, float)) else (v if isinstance(v, tuple) else [])
+        if any(x < 0 or x > 200 for x in vals):
+            raise ValueError("must be within [0, 200] km/h")
+        return v
+
+    @field_validator("position_m")
+    @classmethod
+    def _position(cls, v: Any) -> Any:
+        if isinstance(v, (int, float)) and v < 0:
+            raise ValueError("must be >= 0 m (ring coordinate)")
+        return v
+
+
+class ActionScale(_Model):
+    """Acceleration that an action of 1.0 means [m/s²]."""
+
+    accel_x: float = Field(3.0, gt=0, le=50, description="longitudinal scale [m/s²]")
+    accel_y: float = Field(6.0, gt=0, le=50, description="lateral scale [m/s²]")
+
+
+class EgoConfig(_Model):
+    """The co-simulated ego car."""
+
+    start: EgoStart = EgoStart()
+    action_scale: ActionScale = ActionScale()
+    vehicle: dict[str, float] = Field(
+        default_factory=dict, description="overrides of VehicleParams fields"
+    )
+
+    @field_validator("vehicle")
+    @classmethod
+    def _vehicle(cls, v: dict[str, float]) -> dict[str, float]:
+        allowed = set(VehicleParams.__dataclass_fields__)
+        unknown = set(v) - allowed
+        if unknown:
+            raise ValueError(f"unknown {sorted(unknown)}; allowed: {sorted(allowed)}")
+        VehicleParams(**v)  # raises ConfigError naming the field
+        return v
+
+    def vehicle_params(self) -> VehicleParams:
+        """The ego's vehicle parameters."""
+        return VehicleParams(**self.vehicle)
+
+
+class EpisodeConfig(_Model):
+    """Episode timing."""
+
+    length_s: float = Field(200.0, gt=0, le=1e6, description="truncation after this [s]")
+    step_length_s: float = Field(0.1, gt=0, le=1.0, description="simulation step [s]")
+
+    @property
+    def max_steps(self) -> int:
+        """Steps before truncation."""
+        return int(round(self.length_s / self.step_length_s))
+
+
+class Scenario(_Model):
+    """A whole scenario file."""
+
+    name: str = Field(description="short name, used in reports")
+    network: NetworkConfig
+    traffic: TrafficConfig
+    ego: EgoConfig = EgoConfig()
+    episode: EpisodeConfig = EpisodeConfig()
+    reward: str | dict[str, Any] = Field("highway-paper", description="preset name or inline spec")
+    seed: int = Field(0, ge=0, description="default seed of the env's RNG")
+    source: Path | None = Field(None, exclude=True, description="file it was loaded from")
+
+    @property
+    def network_path(self) -> Path:
+        """Absolute path of the network file."""
+        base = self.source.parent if self.source else Path.cwd()
+        return (base / self.network.file).resolve()
+
+    def reward_spec(self) -> RewardSpec:
+        """The loaded reward spec."""
+        return load_reward(self.reward, source=f"{self.source or self.name}: reward")
+
+
+def load_scenario(path: str | Path) -> Scenario:
+    """Load and validate a scenario file; :class:`ConfigError` on any problem."""
+    path = Path(path)
+    try:
+        raw = yaml.safe_load(path.read_text(encoding="utf-8"))
+    except FileNotFoundError:
+        raise ConfigError(f"{path}: scenario file not found") from None
+    except yaml.YAMLError as e:
+        raise ConfigError(f"{path}: not valid YAML ({str(e).splitlines()[0]})") from None
+    if not isinstance(raw, dict):
+        raise ConfigError(f"{path}: expected a mapping of fields at the top level")
+    return scenario_from_dict(raw, source=path)
+
+
+def scenario_from_dict(raw: dict[str, Any], source: Path | None = None) -> Scenario:
+    """Validate a scenario given as a dict (as parsed from YAML)."""
+    where = str(source) if source else "scenario"
+    try:
+        sc = Scenario.model_validate({**raw, "source": source})
+    except ValidationError as e:
+        err = e.errors()[0]
+        field = ".".join(str(p) for p in err["loc"] if not str(p).startswith(("function-", "tuple[")))
+        raise ConfigError(f"{where}: {field or 'scenario'}: {_message(err)}") from None
+    if not sc.network_path.is_file():
+        raise ConfigError(f"{where}: network.file: {sc.network_path} does not exist "
+                          f"(build it with `sumo-rl-drive network build`)")
+    sc.reward_spec()  # reward errors at load time
+    _check_side(sc, where)
+    return sc
+
+
+def _check_side(sc: Scenario, where: str) -> None:
+    with open(sc.network_path, encoding="utf-8") as f:
+        lefthand = 'lefthand="true"' in f.read(4096)
+    if lefthand != (sc.network.driving_side == "left"):
+        built = "left" if lefthand else "right"
+        raise ConfigError(
+            f"{where}: network.driving_side: {sc.network.driving_side!r} but "
+            f"{sc.network.file} is built for {built!r}-hand traffic"
+        )
+
+
+def _message(err: Any) -> str:
+    kind, msg = err["type"], err["msg"]
+    if kind == "extra_forbidden":
+        return "unknown field"
+    if kind == "missing":
+        return "missing field"
+    if kind == "value_error":
+        return msg.removeprefix("Value error, ")
+    inp = err.get("input")
+    return f"{msg} (got {inp!r})" if not isinstance(inp, dict) else msg
+
+
+def draw_density(lane: LaneTraffic, rng: Any) -> float:
+    """One episode's density [cars/km] from the lane's range."""
+    lo, hi = lane.density_range
+    return lo if math.isclose(lo, hi) else float(rng.uniform(lo, hi))

@@ -1,0 +1,236 @@
+"""The libsumo bridge: one object owns the SUMO simulation of its process.
+
+libsumo runs SUMO inside this process (one simulation per process, not thread-safe), so
+parallel simulations are separate processes. The bridge imports libsumo only when it
+starts, resets episodes without restarting SUMO (new vehicles, same simulation), writes
+the ego's pose with ``moveToXY`` every step, and reads the ego's surroundings through one
+context subscription.
+"""
+
+from __future__ import annotations
+
+import math
+import tempfile
+from dataclasses import dataclass
+from pathlib import Path
+from types import TracebackType
+from typing import Any
+
+from sumo_rl_drive.errors import SimulationError
+from sumo_rl_drive.routes import (
+    EGO_TYPE,
+    TrafficPlan,
+    route_id,
+    vtype_id,
+    write_route_file,
+)
+from sumo_rl_drive.scenario import Scenario
+from sumo_rl_drive.sim.road import RoadGeometry
+
+EGO_ID = "ego"
+CONTEXT_RANGE_M = 200.0
+
+
+@dataclass(frozen=True)
+class CarState:
+    """A background car as SUMO reports it."""
+
+    x: float  # front bumper, world frame [m]
+    y: float  # [m]
+    heading: float  # counterclockwise from +x [rad]
+    speed: float  # [m/s]
+    lane: int  # SUMO lane index (0 traveling, 1 passing)
+
+
+@dataclass(frozen=True)
+class Snapshot:
+    """What SUMO tells after one step."""
+
+    time: float  # simulation time [s]
+    cars: dict[str, CarState]  # background cars within the context range of the ego
+    sumo_collision: bool  # the ego is in SUMO's collision list of this step
+
+
+def sumo_angle(heading: float) -> float:
+    """SUMO angle (degrees, clockwise from north) of a math heading [rad]."""
+    return (90.0 - math.degrees(heading)) % 360.0
+
+
+def heading_from_sumo(angle_deg: float) -> float:
+    """Math heading [rad] of a SUMO angle [deg]."""
+    return math.radians(90.0 - angle_deg)
+
+
+class SumoBridge:
+    """Owns this process's SUMO: start, reset, step, close (also a context manager)."""
+
+    def __init__(self, scenario: Scenario, geometry: RoadGeometry, ego_length: float, ego_width: float):
+        self.scenario = scenario
+        self.geometry = geometry
+        self.ego_length = ego_length
+        self.ego_width = ego_width
+        self._sumo: Any = None  # the libsumo module while running
+        self._tmp: tempfile.TemporaryDirectory[str] | None = None
+        self._vars: list[int] = []
+        self._cars: list[str] = []
+        self._subscribed = False
+
+    # ------------------------------------------------------------------ lifecycle
+    @property
+    def running(self) -> bool:
+        return self._sumo is not None
+
+    def start(self, seed: int) -> None:
+        """Start SUMO (or reload it with a new seed if it runs)."""
+        import libsumo  # imported here: never at package import, never in a parent process
+
+        if self._tmp is None:
+            self._tmp = tempfile.TemporaryDirectory(prefix="sumo-rl-drive-")
+            write_route_file(
+                Path(self._tmp.name) / "types.rou.xml",
+                self.scenario,
+                self.geometry,
+                self.ego_length,
+                self.ego_width,
+            )
+        args = self._args(seed)
+        try:
+            if self._sumo is not None:
+                libsumo.load(args[1:])
+            else:
+                if libsumo.isLoaded():
+                    raise SimulationError("a SUMO simulation already runs in this process (libsumo allows one)")
+                libsumo.start(args)
+        except libsumo.TraCIException as e:
+            raise SimulationError(f"SUMO failed to start: {e}") from None
+        self._sumo = libsumo
+        self._subscribed = False
+        c = libsumo.constants
+        self._vars = [c.VAR_POSITION, c.VAR_ANGLE, c.VAR_SPEED, c.VAR_LANE_INDEX]
+        self._cars = []
+
+    def _args(self, seed: int) -> list[str]:
+        assert self._tmp is not None
+        return [
+            "sumo",
+            "--net-file", str(self.scenario.network_path),
+            "--route-files", str(Path(self._tmp.name) / "types.rou.xml"),
+            "--step-length", f"{self.scenario.episode.step_length_s:g}",
+            "--seed", str(seed),
+            "--time-to-teleport", "-1",
+            "--collision.action", "warn",
+            "--collision.mingap-factor", "0",
+            "--collision.check-junctions", "true",
+            "--no-step-log", "true",
+            "--no-warnings", "true",
+            "--duration-log.disable", "true",
+        ]  # fmt: skip
+
+    def close(self) -> None:
+        """Close SUMO; safe to call twice."""
+        if self._sumo is not None:
+            try:
+                self._sumo.close()
+            except Exception:  # noqa: BLE001 - closing a dead simulation must not raise
+                pass
+            self._sumo = None
+        if self._tmp is not None:
+            self._tmp.cleanup()
+            self._tmp = None
+
+    def __enter__(self) -> SumoBridge:
+        return self
+
+    def __exit__(self, et: type[BaseException] | None, e: BaseException | None, tb: TracebackType | None) -> None:
+        self.close()
+
+    # ------------------------------------------------------------------ episodes
+    def reset(self, plan: TrafficPlan, ego_x: float, ego_y: float, ego_heading: float) -> Snapshot:
+        """Remove every vehicle, place the plan's cars and the ego, and step once.
+
+        ``ego_x, ego_y`` are the ego's centre [m]; raises :class:`SimulationError` if SUMO
+        does not insert every car at once.
+        """
+        ls = self._need()
+        try:
+            if self._subscribed:  # a subscription on a removed vehicle fails the next step
+                ls.vehicle.unsubscribeContext(EGO_ID, ls.constants.CMD_GET_VEHICLE_VARIABLE, CONTEXT_RANGE_M)
+                self._subscribed = False
+            for vid in ls.vehicle.getIDList():
+                ls.vehicle.remove(vid)
+            ls.simulation.clearPending()
+            ls.simulationStep()
+            g = self.geometry
+            for car in plan.cars:
+                edge, pos = g.edge_position(car.s)
+                ls.vehicle.add(
+                    car.vehicle_id, route_id(edge), vtype_id(car.lane), depart="now",
+                    departLane=str(car.lane), departPos=f"{pos:.3f}", departSpeed=f"{car.speed:.4f}",
+                )  # fmt: skip
+                ls.vehicle.setLaneChangeMode(car.vehicle_id, 0)
+            edge, pos = g.edge_position(plan.ego.s + self.ego_length / 2)
+            ls.vehicle.add(
+                EGO_ID, route_id(edge), EGO_TYPE, depart="now", departLane=str(plan.ego.lane),
+                departPos=f"{pos:.3f}", departSpeed=f"{plan.ego.speed:.4f}",
+            )  # fmt: skip
+            ls.vehicle.setSpeedMode(EGO_ID, 0)
+            ls.vehicle.setLaneChangeMode(EGO_ID, 0)
+            self._move_ego(ego_x, ego_y, ego_heading)  # forces insertion at the exact pose
+            ls.simulationStep()
+            missing = len(plan.cars) + 1 - ls.vehicle.getIDCount()
+            if missing:
+                raise SimulationError(
+                    f"SUMO inserted {len(plan.cars) + 1 - missing} of {len(plan.cars) + 1} vehicles "
+                    f"(pending: {list(ls.simulation.getPendingVehicles())[:5]})"
+                )
+            self._cars = [c.vehicle_id for c in plan.cars]
+            ls.vehicle.subscribeContext(EGO_ID, ls.constants.CMD_GET_VEHICLE_VARIABLE, CONTEXT_RANGE_M, self._vars)
+            self._subscribed = True
+        except ls.TraCIException as e:
+            raise SimulationError(f"SUMO rejected the episode reset: {e}") from None
+        return self.step(ego_x, ego_y, ego_heading)
+
+    def step(self, ego_x: float, ego_y: float, ego_heading: float) -> Snapshot:
+        """Write the ego's pose (centre [m], heading [rad]), advance SUMO, read the result."""
+        ls = self._need()
+        try:
+            self._move_ego(ego_x, ego_y, ego_heading)
+            ls.simulationStep()
+            collided = EGO_ID in ls.simulation.getCollidingVehiclesIDList()
+            raw = ls.vehicle.getContextSubscriptionResults(EGO_ID)
+            now = ls.simulation.getTime()
+        except ls.TraCIException as e:
+            raise SimulationError(f"SUMO failed during a step: {e}") from None
+        pos, ang, spd, lane = self._vars
+        cars = {
+            vid: CarState(r[pos][0], r[pos][1], heading_from_sumo(r[ang]), r[spd], r[lane])
+            for vid, r in raw.items()
+            if vid != EGO_ID
+        }
+        return Snapshot(now, cars, collided)
+
+    def _move_ego(self, x: float, y: float, heading: float) -> None:
+        half = self.ego_length / 2  # SUMO positions a vehicle by its front bumper
+        fx, fy = x + half * math.cos(heading), y + half * math.sin(heading)
+        self._sumo.vehicle.moveToXY(EGO_ID, "", -1, fx, fy, sumo_angle(heading), 2)
+
+    def all_cars(self) -> dict[str, CarState]:
+        """Every background car (not only those near the ego); slower, for evaluation."""
+        ls = self._need()
+        v = ls.vehicle
+        out = {}
+        for vid in v.getIDList():
+            if vid == EGO_ID:
+                continue
+            x, y = v.getPosition(vid)
+            out[vid] = CarState(x, y, heading_from_sumo(v.getAngle(vid)), v.getSpeed(vid), v.getLaneIndex(vid))
+        return out
+
+    def vehicle_count(self) -> int:
+        """Vehicles in the simulation, ego included."""
+        return int(self._need().vehicle.getIDCount())
+
+    def _need(self) -> Any:
+        if self._sumo is None:
+            raise SimulationError("SUMO is not running (start() it first, or it was closed)")
+        return self._sumo

@@ -1,0 +1,213 @@
+"""Road geometry of the ring, computed from the built network's lane shapes.
+
+The ring is held as one closed polyline, the road centreline (the line between lane 0
+and lane 1), obtained by averaging the two lanes' shapes point by point through every
+edge and junction (internal) lane in driving order. Everything the bridge and the
+observation need (ring coordinate ``s``, signed lateral offset ``d``, road heading,
+distances to the road edges along rays) is computed on that polyline, so it is correct
+across edge joints and the ring's wrap-around.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from sumo_rl_drive.errors import ConfigError
+from sumo_rl_drive.network import RING_EDGES
+
+
+@dataclass(frozen=True)
+class EdgeSpan:
+    """Where a normal (non-internal) edge lies on the ring."""
+
+    edge_id: str
+    s_start: float  # centreline coordinate of the edge's start [m]
+    s_end: float  # [m]
+    lane_length: float  # SUMO's length of the edge's lanes (positions run 0..this) [m]
+
+
+@dataclass(frozen=True)
+class Projection:
+    """A point expressed in ring coordinates."""
+
+    s: float  # centreline coordinate [0, length) [m]
+    d: float  # signed lateral offset from the centreline, + to the left of travel [m]
+    road_heading: float  # direction of travel at s, counterclockwise from +x [rad]
+
+
+class RoadGeometry:
+    """Closed centreline polyline with the queries the env needs."""
+
+    def __init__(
+        self,
+        centre: np.ndarray,
+        lane_width: float,
+        lefthand: bool,
+        spans: list[EdgeSpan],
+        lane_shapes: list[np.ndarray],
+    ) -> None:
+        self.centre = np.asarray(centre, dtype=float)  # (N, 2), not closed [m]
+        nxt = np.roll(self.centre, -1, axis=0)
+        self.seg_vec = nxt - self.centre  # (N, 2)
+        self.seg_len = np.hypot(self.seg_vec[:, 0], self.seg_vec[:, 1])
+        keep = self.seg_len > 1e-6
+        self.centre, self.seg_vec, self.seg_len = self.centre[keep], self.seg_vec[keep], self.seg_len[keep]
+        self.seg_dir = self.seg_vec / self.seg_len[:, None]
+        self.seg_heading = np.arctan2(self.seg_dir[:, 1], self.seg_dir[:, 0])
+        self.cum_s = np.concatenate([[0.0], np.cumsum(self.seg_len)[:-1]])
+        self.length = float(self.seg_len.sum())  # centreline length [m]
+        self.lane_width = lane_width
+        self.half_width = lane_width  # two lanes: road edge at |d| = one lane width [m]
+        self.lefthand = lefthand
+        # Lane 1 (passing) lies left of travel in right-hand traffic, right in left-hand.
+        self.passing_sign = -1.0 if lefthand else 1.0
+        self.spans = spans
+        self.lane_shapes = lane_shapes
+        self.edges = [self._offset(+self.half_width), self._offset(-self.half_width)]
+        # Edge segment k of both road edges runs beside centreline segment k.
+        self._edge_p = np.stack(self.edges)  # (2, N, 2)
+        self._edge_q = np.stack([np.roll(e, -1, axis=0) for e in self.edges])
+        n = len(self.centre)
+        self._cum_ext = np.concatenate([self.cum_s - self.length, self.cum_s, self.cum_s + self.length])
+        self._n = n
+
+    # ------------------------------------------------------------------ building
+    @classmethod
+    def from_net_file(cls, path: Path) -> RoadGeometry:
+        """Read a ring built by :mod:`sumo_rl_drive.network` (two lanes per edge)."""
+        import sumolib  # the pinned SUMO tools; pure Python, no simulation
+
+        if not Path(path).is_file():
+            raise ConfigError(f"network file not found: {path}")
+        net = sumolib.net.readNet(str(path), withInternal=True)
+        lefthand = bool(getattr(net, "_lefthand", False)) or _lefthand_attr(path)
+        pieces: list[tuple[str, bool]] = []  # (edge or internal edge id, is_internal)
+        for eid in RING_EDGES:
+            if not net.hasEdge(eid):
+                raise ConfigError(f"{path}: not a ring network (edge {eid!r} missing)")
+            pieces.append((eid, False))
+            edge = net.getEdge(eid)
+            conns = [c for out in edge.getOutgoing().values() for c in out]
+            via = {c.getViaLaneID().rsplit("_", 1)[0] for c in conns if c.getViaLaneID()}
+            pieces += [(v, True) for v in sorted(via)]
+        lane_pts: list[list[np.ndarray]] = [[], []]
+        spans: list[EdgeSpan] = []
+        s = 0.0
+        for pid, internal in pieces:
+            edge = net.getEdge(pid)
+            lanes = edge.getLanes()
+            if len(lanes) != 2:
+                raise ConfigError(f"{path}: edge {pid!r} has {len(lanes)} lanes, expected 2")
+            shapes = [np.asarray(lane.getShape(), dtype=float) for lane in lanes]
+            if shapes[0].shape != shapes[1].shape:
+                raise ConfigError(f"{path}: lane shapes of edge {pid!r} are not parallel")
+            mid = (shapes[0] + shapes[1]) / 2
+            piece_len = float(np.hypot(*np.diff(mid, axis=0).T).sum())
+            if not internal:
+                spans.append(EdgeSpan(pid, s, s + piece_len, lanes[0].getLength()))
+            s += piece_len
+            for k in range(2):
+                lane_pts[k].append(shapes[k])
+        lane_shapes = [np.concatenate(p) for p in lane_pts]
+        centre = (lane_shapes[0] + lane_shapes[1]) / 2
+        width = float(net.getEdge(RING_EDGES[0]).getLanes()[0].getWidth())
+        return cls(centre, width, lefthand, spans, lane_shapes)
+
+    def _offset(self, d: float) -> np.ndarray:
+        """The centreline offset by ``d`` to the left of travel (vertex normals)."""
+        prev_dir = np.roll(self.seg_dir, 1, axis=0)
+        tangent = prev_dir + self.seg_dir
+        tangent /= np.hypot(tangent[:, 0], tangent[:, 1])[:, None]
+        normal = np.stack([-tangent[:, 1], tangent[:, 0]], axis=1)
+        cos_half = np.einsum("ij,ij->i", tangent, self.seg_dir)  # miter correction
+        return self.centre + normal * (d / cos_half)[:, None]
+
+    # ------------------------------------------------------------------ queries
+    def project(self, x: float, y: float) -> Projection:
+        """Ring coordinates of the world point (x, y) [m]."""
+        rx = x - self.centre[:, 0]
+        ry = y - self.centre[:, 1]
+        t = np.clip((rx * self.seg_dir[:, 0] + ry * self.seg_dir[:, 1]) / self.seg_len, 0.0, 1.0)
+        px = rx - t * self.seg_vec[:, 0]
+        py = ry - t * self.seg_vec[:, 1]
+        i = int(np.argmin(px * px + py * py))
+        cross = self.seg_dir[i, 0] * ry[i] - self.seg_dir[i, 1] * rx[i]
+        dist = math.hypot(px[i], py[i])
+        s = (self.cum_s[i] + t[i] * self.seg_len[i]) % self.length
+        return Projection(s, math.copysign(dist, cross), float(self.seg_heading[i]))
+
+    def point_at(self, s: float, d: float = 0.0) -> tuple[float, float, float]:
+        """World (x, y, road heading) at ring coordinate ``s`` and lateral offset ``d``."""
+        s %= self.length
+        i = int(np.searchsorted(self.cum_s, s, side="right") - 1)
+        along = s - self.cum_s[i]
+        ux, uy = self.seg_dir[i]
+        x = self.centre[i, 0] + ux * along - uy * d
+        y = self.centre[i, 1] + uy * along + ux * d
+        return float(x), float(y), float(self.seg_heading[i])
+
+    def lane_offset(self, d: float) -> float:
+        """Side-normalised track position p: -1/+1 at the traveling/passing-side edge."""
+        return self.passing_sign * d / self.half_width
+
+    def lane_centre_d(self, lane_index: int) -> float:
+        """Lateral offset ``d`` of a lane's centre (0 traveling, 1 passing) [m]."""
+        p = -0.5 if lane_index == 0 else 0.5
+        return p * self.half_width / self.passing_sign
+
+    def ring_delta(self, s_from: float, s_to: float) -> float:
+        """Signed along-ring distance from ``s_from`` to ``s_to``, wrapped to ±length/2 [m]."""
+        return (s_to - s_from + self.length / 2) % self.length - self.length / 2
+
+    def edge_position(self, s: float) -> tuple[str, float]:
+        """SUMO (edge id, lane position) of ring coordinate ``s`` (junction gaps skip ahead)."""
+        s %= self.length
+        for span in self.spans:
+            if span.s_start <= s < span.s_end:
+                frac = (s - span.s_start) / (span.s_end - span.s_start)
+                return span.edge_id, frac * span.lane_length
+        nxt = min(self.spans, key=lambda sp: (sp.s_start - s) % self.length)
+        return nxt.edge_id, 0.0
+
+    def ray_distances(
+        self,
+        x: float,
+        y: float,
+        yaw: float,
+        angles: np.ndarray,
+        max_range: float,
+        s: float | None = None,
+    ) -> np.ndarray:
+        """Distance to the nearest road edge along rays at ``yaw + angles`` [m], capped.
+
+        With the point's ring coordinate ``s``, only the road edges from ``s - max_range/4``
+        to ``s + max_range`` are searched (rays look forward; this is 3-5x faster).
+        """
+        ang = yaw + angles
+        ux, uy = np.cos(ang)[:, None], np.sin(ang)[:, None]  # (R, 1)
+        if s is None:
+            p, q = self._edge_p.reshape(-1, 2), self._edge_q.reshape(-1, 2)
+        else:
+            lo = int(np.searchsorted(self._cum_ext, s - max_range / 4)) - 1
+            hi = int(np.searchsorted(self._cum_ext, s + max_range)) + 1
+            idx = np.arange(lo, hi) % self._n
+            p, q = self._edge_p[:, idx].reshape(-1, 2), self._edge_q[:, idx].reshape(-1, 2)
+        ex, ey = (q - p).T  # segment vectors (M,)
+        ox, oy = p[:, 0] - x, p[:, 1] - y
+        denom = ux * ey - uy * ex  # (R, M)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            t = (ox * ey - oy * ex) / denom
+            u = (ox * uy - oy * ux) / denom
+        hit = (np.abs(denom) > 1e-12) & (t >= 0) & (u >= 0) & (u <= 1)
+        t = np.where(hit, t, max_range)
+        return np.minimum(t.min(axis=1), max_range)
+
+
+def _lefthand_attr(path: Path) -> bool:
+    with open(path, encoding="utf-8") as f:
+        head = f.read(4096)
+    return 'lefthand="true"' in head

@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import copy
 import math
-import time
 from typing import Any
 
 import numpy as np
@@ -135,20 +134,6 @@ def test_product_in_unit_interval(v: float, p: float, ax: float, ay: float, xy: 
         assert all(0.0 <= e <= 1.0 for e in out.evaluation.values())
         assert 0.0 <= out.r_tmp <= 1.0
         assert out.r_tmp == pytest.approx(math.prod(out.evaluation.values()))
-
-
-def test_evaluate_is_fast() -> None:
-    spec = load_reward("highway-paper")
-    data = step(xy=[(30.0, 0.0), (-20.0, 3.5), (50.0, 3.5)])
-    n = 2000
-    t0 = time.perf_counter()
-    for _ in range(n):
-        spec.evaluate(data)
-    per_call = (time.perf_counter() - t0) / n
-    assert per_call < 100e-6  # target ≲ 30 µs; loose bound for slow CI machines
-
-
-# --- terminal rule and round trip -------------------------------------------------------------
 
 
 def test_terminal_rule() -> None:

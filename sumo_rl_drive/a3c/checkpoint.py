@@ -1,0 +1,245 @@
+"""Checkpoints of the A3C learner (``out_dir/checkpoint.pt``) and the evaluation policy.
+
+A checkpoint holds only tensors and primitive containers, so it loads with
+``torch.load(weights_only=True)``:
+
+- ``format``: :data:`FORMAT`; ``agent``: the :class:`AgentConfig` as a dict;
+  ``obs_size``, ``action_size``: the env's sizes;
+- ``actor``, ``critic``: state dicts; ``actor_optimizer``, ``critic_optimizer``: the
+  SharedRMSprop states;
+- ``progress``: ``global_step``, ``episodes``, ``sim_time_s`` [s], ``wall_time_s`` [s];
+- ``rng``: ``seed`` and ``worker_launches`` (processes started per worker slot). Worker
+  seeds are derived from (seed, slot, launch), so a resumed run continues with fresh
+  streams instead of replaying the first ones.
+
+Files are written atomically (temp file in the same directory, fsync, ``os.replace``) and
+never with non-finite weights, so the last good checkpoint survives a diverged run.
+"""
+
+from __future__ import annotations
+
+import os
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import torch
+
+from sumo_rl_drive.a3c.config import AgentConfig, agent_from_dict
+from sumo_rl_drive.a3c.networks import Actor, build_models
+from sumo_rl_drive.a3c.worker import SharedModels
+from sumo_rl_drive.errors import CheckpointError, ConfigError, TrainingError
+
+CHECKPOINT_NAME = "checkpoint.pt"
+FORMAT = "sumo_rl_drive.a3c.checkpoint/1"
+_KEYS = ("format", "agent", "obs_size", "action_size", "actor", "critic", "actor_optimizer",
+         "critic_optimizer", "progress", "rng")
+
+
+@dataclass(frozen=True)
+class Progress:
+    """Run counters saved with the weights."""
+
+    global_step: int = 0
+    episodes: int = 0
+    sim_time_s: float = 0.0
+    wall_time_s: float = 0.0
+
+
+@dataclass(frozen=True)
+class Checkpoint:
+    """A validated checkpoint file's content."""
+
+    agent: AgentConfig
+    obs_size: int
+    action_size: int
+    progress: Progress
+    seed: int
+    worker_launches: tuple[int, ...]
+    payload: dict[str, Any]
+
+
+def all_finite(module: torch.nn.Module) -> bool:
+    """True when every parameter of ``module`` is finite (no NaN, no inf)."""
+    return all(bool(torch.isfinite(p).all()) for p in module.parameters())
+
+
+def save_checkpoint(path: Path, shared: SharedModels, agent: AgentConfig, obs_size: int,
+                    action_size: int, progress: Progress, seed: int,
+                    worker_launches: tuple[int, ...]) -> None:
+    """Snapshot the shared networks and optimizers into ``path`` atomically.
+
+    Raises:
+        TrainingError: the weights are not finite; nothing is written.
+    """
+    actor = {k: v.detach().clone() for k, v in shared.actor.state_dict().items()}
+    critic = {k: v.detach().clone() for k, v in shared.critic.state_dict().items()}
+    if not all(bool(torch.isfinite(t).all()) for t in (*actor.values(), *critic.values())):
+        raise TrainingError(f"refusing to save non-finite weights to {path}")
+    payload = {
+        "format": FORMAT,
+        "agent": agent.model_dump(mode="json"),
+        "obs_size": obs_size,
+        "action_size": action_size,
+        "actor": actor,
+        "critic": critic,
+        "actor_optimizer": _clone(shared.actor_opt.state_dict()),
+        "critic_optimizer": _clone(shared.critic_opt.state_dict()),
+        "progress": dict(vars(progress)),
+        "rng": {"seed": seed, "worker_launches": list(worker_launches)},
+    }
+    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
+    try:
+        with open(tmp, "wb") as f:
+            torch.save(payload, f)
+            f.flush()
+            os.fsync(f.fileno())
+        os.replace(tmp, path)
+    finally:
+        tmp.unlink(missing_ok=True)
+    _fsync_dir(path.parent)
+
+
+def _clone(obj: Any) -> Any:
+    if isinstance(obj, torch.Tensor):
+        return obj.detach().clone()
+    if isinstance(obj, dict):
+        return {k: _clone(v) for k, v in obj.items()}
+    if isinstance(obj, list | tuple):
+        return [_clone(v) for v in obj]
+    return obj
+
+
+def _fsync_dir(directory: Path) -> None:
+    try:
+        fd = os.open(directory, os.O_RDONLY)
+    except OSError:  # e.g. not supported on this platform
+        return
+    try:
+        os.fsync(fd)
+    except OSError:
+        pass
+    finally:
+        os.close(fd)
+
+
+def read_checkpoint(path: str | Path) -> Checkpoint:
+    """Load and validate ``path`` (``weights_only=True``).
+
+    Raises:
+        CheckpointError: missing, corrupt, or not shaped like an A3C checkpoint (one line).
+    """
+    path = Path(path)
+    if not path.is_file():
+        raise CheckpointError(f"{path}: no checkpoint file")
+    try:
+        payload = torch.load(path, map_location="cpu", weights_only=True)
+    except Exception as exc:
+        raise CheckpointError(f"{path}: not a readable checkpoint ({_first_line(exc)})") from exc
+    if not isinstance(payload, dict):
+        raise CheckpointError(f"{path}: expected a dict, got {type(payload).__name__}")
+    missing = [k for k in _KEYS if k not in payload]
+    if missing:
+        raise CheckpointError(f"{path}: missing keys {missing}")
+    if payload["format"] != FORMAT:
+        raise CheckpointError(f"{path}: format {payload['format']!r}, expected {FORMAT!r}")
+    try:
+        agent = agent_from_dict(payload["agent"], source=f"{path} [agent]")
+    except ConfigError as exc:
+        raise CheckpointError(str(exc)) from exc
+    try:
+        obs_size, action_size = int(payload["obs_size"]), int(payload["action_size"])
+        prog = payload["progress"]
+        progress = Progress(int(prog["global_step"]), int(prog["episodes"]),
+                            float(prog["sim_time_s"]), float(prog["wall_time_s"]))
+        seed = int(payload["rng"]["seed"])
+        launches = tuple(int(n) for n in payload["rng"]["worker_launches"])
+        for key in ("actor", "critic"):
+            if not isinstance(payload[key], dict):
+                raise TypeError(f"'{key}' is not a state dict")
+    except (KeyError, TypeError, ValueError) as exc:
+        raise CheckpointError(f"{path}: malformed content ({_first_line(exc)})") from exc
+    return Checkpoint(agent, obs_size, action_size, progress, seed, launches, payload)
+
+
+def restore_shared(ckpt: Checkpoint, shared: SharedModels, where: str = "checkpoint") -> None:
+    """Copy the checkpoint's weights and optimizer statistics into ``shared`` (in place).
+
+    Raises:
+        CheckpointError: the saved tensors do not fit these networks.
+    """
+    p = ckpt.payload
+    try:
+        shared.actor.load_state_dict(p["actor"])
+        shared.critic.load_state_dict(p["critic"])
+        shared.actor_opt.load_state_dict(p["actor_optimizer"])
+        shared.critic_opt.load_state_dict(p["critic_optimizer"])
+    except (RuntimeError, ValueError, KeyError, TypeError) as exc:
+        raise CheckpointError(f"{where}: saved weights do not fit the model "
+                              f"({_first_line(exc)})") from exc
+
+
+def _first_line(exc: BaseException) -> str:
+    """The most telling single line of an exception (state-dict errors put it second)."""
+    lines = [ln.strip() for ln in str(exc).splitlines() if ln.strip()]
+    if not lines:
+        return type(exc).__name__
+    if lines[0].startswith("Error(s) in loading state_dict") and len(lines) > 1:
+        return lines[1]
+    return lines[0]
+
+
+class PolicyActor:
+    """A trained actor for evaluation. ``act`` maps observations to actions in [-1, 1]."""
+
+    def __init__(self, actor: Actor, seed: int = 0) -> None:
+        self.actor = actor.eval()
+        self._noise = torch.Generator().manual_seed(seed)
+
+    @property
+    def obs_size(self) -> int:
+        return self.actor.obs_size
+
+    @property
+    def action_size(self) -> int:
+        return self.actor.action_size
+
+    @torch.no_grad()
+    def act(self, obs: np.ndarray, deterministic: bool = True) -> np.ndarray:
+        """Action(s) for ``obs`` of shape ``(obs_size,)`` or ``(N, obs_size)``.
+
+        Returns float32 of shape ``(action_size,)`` or ``(N, action_size)``: the policy's
+        mean if ``deterministic``, else a Gaussian sample, clipped to [-1, 1].
+        """
+        x = torch.as_tensor(np.asarray(obs), dtype=torch.float32)
+        if x.shape[-1] != self.obs_size:
+            raise ValueError(f"obs has {x.shape[-1]} features, the policy expects {self.obs_size}")
+        mean, var = self.actor(x)
+        action = mean if deterministic else mean + var.sqrt() * torch.randn(
+            mean.shape, generator=self._noise)
+        out: np.ndarray = action.clamp(-1.0, 1.0).numpy().astype(np.float32)
+        return out
+
+
+def load_policy(path: str | Path) -> tuple[PolicyActor, dict[str, Any]]:
+    """The actor of a checkpoint, plus its metadata (agent, sizes, progress, seed).
+
+    Raises:
+        CheckpointError: as :func:`read_checkpoint`, or the weights do not fit.
+    """
+    ckpt = read_checkpoint(path)
+    actor, _ = build_models(ckpt.obs_size, ckpt.action_size, ckpt.agent)
+    try:
+        actor.load_state_dict(ckpt.payload["actor"])
+    except RuntimeError as exc:
+        raise CheckpointError(f"{path}: actor weights do not fit ({_first_line(exc)})") from exc
+    meta: dict[str, Any] = {
+        "path": str(path),
+        "agent": ckpt.agent.model_dump(mode="json"),
+        "obs_size": ckpt.obs_size,
+        "action_size": ckpt.action_size,
+        "seed": ckpt.seed,
+        **vars(ckpt.progress),
+    }
+    return PolicyActor(actor, seed=ckpt.seed), meta

@@ -25,6 +25,10 @@ from sumo_rl_drive.sim.road import RoadGeometry
 
 LANES = ("traveling", "passing")
 EGO_TYPE = "ego"
+#: The ego driven by SUMO's own models (the ``sumo`` baseline): Krauss car following and
+#: LC2013 lane changes (lane changes allowed), desired speed 110 km/h.
+EGO_SUMO_TYPE = "ego_sumo"
+EGO_SUMO_SPEED_KMH = 110.0
 
 
 @dataclass(frozen=True)
@@ -117,6 +121,11 @@ def types_and_routes_xml(scenario: Scenario, geometry: RoadGeometry, ego_length:
         f'    <vType id="{EGO_TYPE}" length="{ego_length:g}" width="{ego_width:g}" minGap="0" '
         f'maxSpeed="70" speedFactor="1" speedDev="0" sigma="0" accel="10" decel="10" '
         f'emergencyDecel="10" color="1,0,0"/>'
+    )
+    lines.append(
+        f'    <vType id="{EGO_SUMO_TYPE}" length="{ego_length:g}" width="{ego_width:g}" '
+        f'maxSpeed="{EGO_SUMO_SPEED_KMH / 3.6:.4f}" speedFactor="1" speedDev="0" sigma="0" '
+        f'accel="2.6" decel="4.5" emergencyDecel="9" color="1,0,1"/>'
     )
     laps = laps_needed(scenario, geometry)
     n = len(RING_EDGES)

@@ -47,7 +47,14 @@ class HighwayCruiseEnv(gym.Env[np.ndarray, np.ndarray]):
 
     metadata = {"render_modes": ["rgb_array"], "render_fps": 10}
 
-    def __init__(self, scenario: str | Path | Scenario = "routes/highway.yaml", render_mode: str | None = None):
+    def __init__(
+        self,
+        scenario: str | Path | Scenario = "routes/highway.yaml",
+        render_mode: str | None = None,
+        ego_driver: str = "policy",
+    ):
+        """``ego_driver="sumo"`` lets SUMO's own models drive the ego (the ``sumo``
+        baseline): actions are ignored and the step is scored with SUMO's motion."""
         self.scenario = scenario if isinstance(scenario, Scenario) else load_scenario(scenario)
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
             raise ValueError(f"render_mode {render_mode!r}: allowed {self.metadata['render_modes']}")
@@ -62,7 +69,12 @@ class HighwayCruiseEnv(gym.Env[np.ndarray, np.ndarray]):
         self.max_steps = self.scenario.episode.max_steps
         self.action_space = gym.spaces.Box(-1.0, 1.0, shape=(2,), dtype=np.float32)
         self.observation_space = gym.spaces.Box(-CLIP, CLIP, shape=(OBS_SIZE,), dtype=np.float32)
-        self.bridge = SumoBridge(self.scenario, self.geometry, self.params.length, self.params.width)
+        if ego_driver not in ("policy", "sumo"):
+            raise ValueError(f"ego_driver {ego_driver!r}: allowed 'policy', 'sumo'")
+        self.sumo_drives_ego = ego_driver == "sumo"
+        self.bridge = SumoBridge(
+            self.scenario, self.geometry, self.params.length, self.params.width, self.sumo_drives_ego
+        )
         self._episode = 0
         self._steps = 0
         self._t0 = 0.0
@@ -101,8 +113,12 @@ class HighwayCruiseEnv(gym.Env[np.ndarray, np.ndarray]):
         if not np.all(np.isfinite(act)):
             raise ValueError(f"action must be finite, got {act.tolist()}")
         a_x, a_y = (np.clip(act, -1.0, 1.0) * self.action_scale).tolist()
-        state = self.ego.step(a_x, a_y, self.dt)
-        snap = self.bridge.step(state.x, state.y, state.yaw)
+        if self.sumo_drives_ego:
+            snap = self.bridge.step(0.0, 0.0, 0.0)
+            a_x, a_y = self._adopt_sumo_ego(snap)
+        else:
+            state = self.ego.step(a_x, a_y, self.dt)
+            snap = self.bridge.step(state.x, state.y, state.yaw)
         self._steps += 1
         obs, terms, info = self._observe(snap, a_x, a_y)
         terminated = bool(info["collision"] or info["offroad"])
@@ -168,6 +184,18 @@ class HighwayCruiseEnv(gym.Env[np.ndarray, np.ndarray]):
             "evaluation": terms.evaluation,
         }
         return obs, terms.r_tmp, info
+
+    def _adopt_sumo_ego(self, snap: Snapshot) -> tuple[float, float]:
+        """Take the SUMO-driven ego's pose; returns its (a_x, a_y) over the step [m/s²]."""
+        car, prev = snap.ego, self.ego.state
+        if car is None:
+            raise RuntimeError("SUMO did not report the ego")
+        half = self.params.length / 2
+        x, y = car.x - half * math.cos(car.heading), car.y - half * math.sin(car.heading)
+        a_x = (car.speed - prev.speed) / self.dt
+        a_y = car.speed * wrap_angle(car.heading - prev.yaw) / self.dt
+        self.ego.state = VehicleState(x, y, car.heading, car.speed, accel=a_x, cg_ratio=prev.cg_ratio)
+        return a_x, a_y
 
     def _overlaps(self, state: VehicleState, near: Surroundings, snap: Snapshot) -> bool:
         reach = (self.params.length + CAR_LENGTH_M) / 2 + 1.0

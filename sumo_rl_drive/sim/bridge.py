@@ -18,6 +18,7 @@ from typing import Any
 
 from sumo_rl_drive.errors import SimulationError
 from sumo_rl_drive.routes import (
+    EGO_SUMO_TYPE,
     EGO_TYPE,
     TrafficPlan,
     route_id,
@@ -49,6 +50,7 @@ class Snapshot:
     time: float  # simulation time [s]
     cars: dict[str, CarState]  # background cars within the context range of the ego
     sumo_collision: bool  # the ego is in SUMO's collision list of this step
+    ego: CarState | None = None  # the ego as SUMO has it (only when SUMO drives it)
 
 
 def sumo_angle(heading: float) -> float:
@@ -64,7 +66,14 @@ def heading_from_sumo(angle_deg: float) -> float:
 class SumoBridge:
     """Owns this process's SUMO: start, reset, step, close (also a context manager)."""
 
-    def __init__(self, scenario: Scenario, geometry: RoadGeometry, ego_length: float, ego_width: float):
+    def __init__(
+        self,
+        scenario: Scenario,
+        geometry: RoadGeometry,
+        ego_length: float,
+        ego_width: float,
+        sumo_drives_ego: bool = False,
+    ):
         self.scenario = scenario
         self.geometry = geometry
         self.ego_length = ego_length
@@ -74,6 +83,7 @@ class SumoBridge:
         self._vars: list[int] = []
         self._cars: list[str] = []
         self._subscribed = False
+        self.sumo_drives_ego = sumo_drives_ego
 
     # ------------------------------------------------------------------ lifecycle
     @property
@@ -124,6 +134,7 @@ class SumoBridge:
             "--no-step-log", "true",
             "--no-warnings", "true",
             "--duration-log.disable", "true",
+            "--lanechange.duration", "3",  # gradual lane changes (only the sumo-driven ego)
         ]  # fmt: skip
 
     def close(self) -> None:
@@ -170,11 +181,13 @@ class SumoBridge:
                 ls.vehicle.setLaneChangeMode(car.vehicle_id, 0)
             edge, pos = g.edge_position(plan.ego.s + self.ego_length / 2)
             ls.vehicle.add(
-                EGO_ID, route_id(edge), EGO_TYPE, depart="now", departLane=str(plan.ego.lane),
-                departPos=f"{pos:.3f}", departSpeed=f"{plan.ego.speed:.4f}",
+                EGO_ID, route_id(edge), EGO_SUMO_TYPE if self.sumo_drives_ego else EGO_TYPE,
+                depart="now", departLane=str(plan.ego.lane), departPos=f"{pos:.3f}",
+                departSpeed=f"{plan.ego.speed:.4f}",
             )  # fmt: skip
-            ls.vehicle.setSpeedMode(EGO_ID, 0)
-            ls.vehicle.setLaneChangeMode(EGO_ID, 0)
+            if not self.sumo_drives_ego:
+                ls.vehicle.setSpeedMode(EGO_ID, 0)
+                ls.vehicle.setLaneChangeMode(EGO_ID, 0)
             self._move_ego(ego_x, ego_y, ego_heading)  # forces insertion at the exact pose
             ls.simulationStep()
             missing = len(plan.cars) + 1 - ls.vehicle.getIDCount()
@@ -194,7 +207,8 @@ class SumoBridge:
         """Write the ego's pose (centre [m], heading [rad]), advance SUMO, read the result."""
         ls = self._need()
         try:
-            self._move_ego(ego_x, ego_y, ego_heading)
+            if not self.sumo_drives_ego:
+                self._move_ego(ego_x, ego_y, ego_heading)
             ls.simulationStep()
             collided = EGO_ID in ls.simulation.getCollidingVehiclesIDList()
             raw = ls.vehicle.getContextSubscriptionResults(EGO_ID)
@@ -205,9 +219,9 @@ class SumoBridge:
         cars = {
             vid: CarState(r[pos][0], r[pos][1], heading_from_sumo(r[ang]), r[spd], r[lane])
             for vid, r in raw.items()
-            if vid != EGO_ID
         }
-        return Snapshot(now, cars, collided)
+        ego = cars.pop(EGO_ID, None)
+        return Snapshot(now, cars, collided, ego if self.sumo_drives_ego else None)
 
     def _move_ego(self, x: float, y: float, heading: float) -> None:
         half = self.ego_length / 2  # SUMO positions a vehicle by its front bumper

@@ -150,6 +150,12 @@ class RoadGeometry:
         y = self.centre[i, 1] + uy * along + ux * d
         return float(x), float(y), float(self.seg_heading[i])
 
+    def curvature(self, s: float, window: float = 10.0) -> float:
+        """Signed road curvature around ``s`` (+ turning left) [1/m], from heading change."""
+        h0 = self.point_at(s - window / 2)[2]
+        h1 = self.point_at(s + window / 2)[2]
+        return ((h1 - h0 + math.pi) % (2 * math.pi) - math.pi) / window
+
     def lane_offset(self, d: float) -> float:
         """Side-normalised track position p: -1/+1 at the traveling/passing-side edge."""
         return self.passing_sign * d / self.half_width

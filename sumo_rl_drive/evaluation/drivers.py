@@ -1,0 +1,61 @@
+"""A hand-written driver: lane keeping plus IDM car following, in the env's action space.
+
+It is the ``keep-lane`` baseline (traveling lane, desired 110 km/h, never overtakes) and
+a test tool that drives the ego for long runs without an RL policy.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from sumo_rl_drive.env.highway import HighwayCruiseEnv
+
+KMH = 1 / 3.6
+
+
+class LaneKeepingDriver:
+    """Follows a lane's centre (curvature feedforward + PD on the offset) with IDM speed."""
+
+    def __init__(
+        self,
+        lane: int = 0,
+        desired_speed_kmh: float = 110.0,
+        headway_s: float = 1.5,  # IDM desired time gap T [s]
+        min_gap_m: float = 2.0,  # IDM jam distance s0 [m]
+        max_accel: float = 1.5,  # IDM a [m/s²]
+        comfort_decel: float = 2.0,  # IDM b [m/s²]
+        kp: float = 0.6,  # lateral offset gain [1/s²]
+        kd: float = 1.6,  # lateral speed gain [1/s]
+    ) -> None:
+        self.lane = lane
+        self.v0 = desired_speed_kmh * KMH
+        self.T, self.s0, self.a, self.b = headway_s, min_gap_m, max_accel, comfort_decel
+        self.kp, self.kd = kp, kd
+
+    def accelerations(self, env: HighwayCruiseEnv) -> tuple[float, float]:
+        """Desired (a_x, a_y) in the ego's local frame [m/s²]."""
+        g, st = env.geometry, env.ego.state
+        proj = g.project(st.x, st.y)
+        err = proj.d - g.lane_centre_d(self.lane)  # + left of the lane centre [m]
+        heading_err = (st.yaw - proj.road_heading + math.pi) % (2 * math.pi) - math.pi
+        v = st.speed
+        d_dot = v * math.sin(heading_err)
+        a_y = v * v * g.curvature(proj.s + v * 0.3) - self.kp * err - self.kd * d_dot
+        a_x = self.a * (1 - (v / self.v0) ** 4)
+        near = env.surroundings
+        if near is not None:
+            for (x, _), rel, lane in zip(near.xy, near.rel_speed, near.lanes):
+                if lane == self.lane and x > 0:  # nearest car ahead in our lane
+                    gap = max(x - (env.params.length + 5.0) / 2, 0.1)
+                    dv = -rel  # closing speed [m/s]
+                    s_star = self.s0 + max(0.0, v * self.T + v * dv / (2 * math.sqrt(self.a * self.b)))
+                    a_x -= self.a * (s_star / gap) ** 2
+                    break
+        return a_x, a_y
+
+    def act(self, env: HighwayCruiseEnv) -> np.ndarray:
+        """The action in [-1, 1]² (scaled by the scenario's action scales)."""
+        a_x, a_y = self.accelerations(env)
+        return np.clip(np.array([a_x, a_y]) / env.action_scale, -1.0, 1.0).astype(np.float32)

@@ -7,7 +7,8 @@ A checkpoint holds only tensors and primitive containers, so it loads with
   ``obs_size``, ``action_size``: the env's sizes;
 - ``actor``, ``critic``: state dicts; ``actor_optimizer``, ``critic_optimizer``: the
   SharedRMSprop states;
-- ``progress``: ``global_step``, ``episodes``, ``sim_time_s`` [s], ``wall_time_s`` [s];
+- ``progress``: ``global_step``, ``episodes``, ``collisions``, ``sim_time_s`` [s],
+  ``wall_time_s`` [s] (cumulative over all sessions of the run);
 - ``rng``: ``seed`` and ``worker_launches`` (processes started per worker slot). Worker
   seeds are derived from (seed, slot, launch), so a resumed run continues with fresh
   streams instead of replaying the first ones.
@@ -33,8 +34,18 @@ from sumo_rl_drive.errors import CheckpointError, ConfigError, TrainingError
 
 CHECKPOINT_NAME = "checkpoint.pt"
 FORMAT = "sumo_rl_drive.a3c.checkpoint/1"
-_KEYS = ("format", "agent", "obs_size", "action_size", "actor", "critic", "actor_optimizer",
-         "critic_optimizer", "progress", "rng")
+_KEYS = (
+    "format",
+    "agent",
+    "obs_size",
+    "action_size",
+    "actor",
+    "critic",
+    "actor_optimizer",
+    "critic_optimizer",
+    "progress",
+    "rng",
+)
 
 
 @dataclass(frozen=True)
@@ -43,8 +54,9 @@ class Progress:
 
     global_step: int = 0
     episodes: int = 0
-    sim_time_s: float = 0.0
-    wall_time_s: float = 0.0
+    collisions: int = 0
+    sim_time_s: float = 0.0  # cumulative simulated time [s]
+    wall_time_s: float = 0.0  # cumulative wall time [s]
 
 
 @dataclass(frozen=True)
@@ -65,9 +77,16 @@ def all_finite(module: torch.nn.Module) -> bool:
     return all(bool(torch.isfinite(p).all()) for p in module.parameters())
 
 
-def save_checkpoint(path: Path, shared: SharedModels, agent: AgentConfig, obs_size: int,
-                    action_size: int, progress: Progress, seed: int,
-                    worker_launches: tuple[int, ...]) -> None:
+def save_checkpoint(
+    path: Path,
+    shared: SharedModels,
+    agent: AgentConfig,
+    obs_size: int,
+    action_size: int,
+    progress: Progress,
+    seed: int,
+    worker_launches: tuple[int, ...],
+) -> None:
     """Snapshot the shared networks and optimizers into ``path`` atomically.
 
     Raises:
@@ -151,8 +170,13 @@ def read_checkpoint(path: str | Path) -> Checkpoint:
     try:
         obs_size, action_size = int(payload["obs_size"]), int(payload["action_size"])
         prog = payload["progress"]
-        progress = Progress(int(prog["global_step"]), int(prog["episodes"]),
-                            float(prog["sim_time_s"]), float(prog["wall_time_s"]))
+        progress = Progress(
+            int(prog["global_step"]),
+            int(prog["episodes"]),
+            int(prog["collisions"]),
+            float(prog["sim_time_s"]),
+            float(prog["wall_time_s"]),
+        )
         seed = int(payload["rng"]["seed"])
         launches = tuple(int(n) for n in payload["rng"]["worker_launches"])
         for key in ("actor", "critic"):
@@ -176,8 +200,9 @@ def restore_shared(ckpt: Checkpoint, shared: SharedModels, where: str = "checkpo
         shared.actor_opt.load_state_dict(p["actor_optimizer"])
         shared.critic_opt.load_state_dict(p["critic_optimizer"])
     except (RuntimeError, ValueError, KeyError, TypeError) as exc:
-        raise CheckpointError(f"{where}: saved weights do not fit the model "
-                              f"({_first_line(exc)})") from exc
+        raise CheckpointError(
+            f"{where}: saved weights do not fit the model ({_first_line(exc)})"
+        ) from exc
 
 
 def _first_line(exc: BaseException) -> str:
@@ -216,8 +241,11 @@ class PolicyActor:
         if x.shape[-1] != self.obs_size:
             raise ValueError(f"obs has {x.shape[-1]} features, the policy expects {self.obs_size}")
         mean, var = self.actor(x)
-        action = mean if deterministic else mean + var.sqrt() * torch.randn(
-            mean.shape, generator=self._noise)
+        action = (
+            mean
+            if deterministic
+            else mean + var.sqrt() * torch.randn(mean.shape, generator=self._noise)
+        )
         out: np.ndarray = action.clamp(-1.0, 1.0).numpy().astype(np.float32)
         return out
 

@@ -22,7 +22,7 @@ _OUTPUT_INIT_SCALE = 0.1
 
 
 def _trunk(in_size: int, hidden_sizes: Sequence[int]) -> nn.Sequential:
-    """Hidden ``Linear -> ReLU`` stack, ``in_size -> hidden_sizes[0] -> ... -> hidden_sizes[-1]``."""
+    """Hidden ``Linear -> ReLU`` layers: ``in_size -> hidden_sizes[0] -> ... -> [-1]``."""
     layers: list[nn.Module] = []
     width = in_size
     for size in hidden_sizes:
@@ -40,7 +40,7 @@ def _head(in_size: int, out_size: int) -> nn.Linear:
 
 
 class Actor(nn.Module):
-    """Gaussian policy. ``forward(obs: (..., obs_size)) -> (mean, var)``, each ``(..., action_size)``."""
+    """Gaussian policy: ``forward(obs (..., obs_size)) -> (mean, var)``, ``(..., action_size)``."""
 
     def __init__(
         self, obs_size: int, action_size: int, hidden_sizes: Sequence[int], variance_offset: float

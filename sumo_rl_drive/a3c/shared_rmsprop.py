@@ -32,8 +32,9 @@ class SharedRMSprop(torch.optim.Optimizer):
         eps: float = 0.1,
     ) -> None:
         if lr <= 0.0 or not 0.0 < alpha < 1.0 or eps <= 0.0:
-            raise ValueError(f"SharedRMSprop: need lr > 0, 0 < alpha < 1, eps > 0; got {lr}, "
-                             f"{alpha}, {eps}")
+            raise ValueError(
+                f"SharedRMSprop: need lr > 0, 0 < alpha < 1, eps > 0; got {lr}, {alpha}, {eps}"
+            )
         super().__init__(params, {"lr": lr, "alpha": alpha, "eps": eps})
         for group in self.param_groups:
             for p in group["params"]:

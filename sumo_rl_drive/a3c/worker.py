@@ -10,9 +10,13 @@ trainer is the only process that writes files.
 
 from __future__ import annotations
 
+import dataclasses
 import signal
+import sys
+import time
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
+from queue import Empty
 from typing import Any, NamedTuple, Protocol
 
 import gymnasium
@@ -80,6 +84,8 @@ class Counter(Protocol):
     value: int
 
     def get_lock(self) -> Any: ...
+
+    def get_obj(self) -> Any: ...
 
 
 class Flag(Protocol):
@@ -232,15 +238,25 @@ class _Episode:
         dt, self.sim_time_s = sim_time - self.sim_time_s, sim_time
         return dt
 
-    def finish(self, slot: int, global_step: int, info: dict[str, Any], truncated: bool) -> EpisodeDone:
+    def finish(
+        self, slot: int, global_step: int, info: dict[str, Any], truncated: bool
+    ) -> EpisodeDone:
         if info["collision"]:
             end = "collision"
         elif info["offroad"]:
             end = "offroad"
         else:
             end = "time_limit" if truncated else "terminated"
-        return EpisodeDone(slot, global_step, self.steps, self.sim_time_s, self.ret, end,
-                           self.collisions, self.speed_sum_kmh / max(self.steps, 1))
+        return EpisodeDone(
+            slot,
+            global_step,
+            self.steps,
+            self.sim_time_s,
+            self.ret,
+            end,
+            self.collisions,
+            self.speed_sum_kmh / max(self.steps, 1),
+        )
 
 
 def peak_rss_kb() -> int:
@@ -252,8 +268,9 @@ def peak_rss_kb() -> int:
     return int(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss)
 
 
-def run_worker(spec: WorkerSpec, shared: SharedModels, counter: Counter, stop: Flag,
-               queue: Any) -> None:
+def run_worker(
+    spec: WorkerSpec, shared: SharedModels, counter: Counter, stop: Flag, queue: Any
+) -> None:
     """Process entry point: train until the budget or the stop flag, then report and exit."""
     signal.signal(signal.SIGINT, signal.SIG_IGN)  # the trainer handles Ctrl-C and stops us
     torch.set_num_threads(1)
@@ -269,17 +286,20 @@ def run_worker(spec: WorkerSpec, shared: SharedModels, counter: Counter, stop: F
 def _check_spaces(env: gymnasium.Env, spec: WorkerSpec) -> tuple[np.ndarray, np.ndarray]:
     space = env.action_space
     if not isinstance(space, gymnasium.spaces.Box) or space.shape != (spec.action_size,):
-        raise EnvContractError(f"action space must be Box of shape ({spec.action_size},), "
-                               f"got {space}")
+        raise EnvContractError(
+            f"action space must be Box of shape ({spec.action_size},), got {space}"
+        )
     obs_space = env.observation_space
     if obs_space.shape != (spec.obs_size,):
-        raise EnvContractError(f"observation shape must be ({spec.obs_size},), "
-                               f"got {obs_space.shape}")
+        raise EnvContractError(
+            f"observation shape must be ({spec.obs_size},), got {obs_space.shape}"
+        )
     return space.low.astype(np.float32), space.high.astype(np.float32)
 
 
-def _train_loop(spec: WorkerSpec, shared: SharedModels, counter: Counter, stop: Flag,
-                queue: Any) -> None:
+def _train_loop(
+    spec: WorkerSpec, shared: SharedModels, counter: Counter, stop: Flag, queue: Any
+) -> None:
     agent = spec.agent
     torch.manual_seed(spec.seed)
     noise = torch.Generator().manual_seed(spec.seed)
@@ -290,8 +310,9 @@ def _train_loop(spec: WorkerSpec, shared: SharedModels, counter: Counter, stop: 
         env.action_space.seed(spec.seed)
         obs, _ = env.reset(seed=spec.seed)
         if np.shape(obs) != (spec.obs_size,):
-            raise EnvContractError(f"reset() returned obs of shape {np.shape(obs)}, "
-                                   f"expected ({spec.obs_size},)")
+            raise EnvContractError(
+                f"reset() returned obs of shape {np.shape(obs)}, expected ({spec.obs_size},)"
+            )
         episode = _Episode()
         budget_left = True
         while budget_left and not stop.value:
@@ -323,11 +344,180 @@ def _train_loop(spec: WorkerSpec, shared: SharedModels, counter: Counter, stop: 
             if rewards:
                 with torch.no_grad():
                     v_last = float(critic(torch.as_tensor(obs, dtype=torch.float32)))
-                a3c_update(torch.stack(obs_list), torch.stack(act_list), rewards,
-                           bootstrap_value(bool(terminated), v_last), actor, critic, shared, agent)
+                a3c_update(
+                    torch.stack(obs_list),
+                    torch.stack(act_list),
+                    rewards,
+                    bootstrap_value(bool(terminated), v_last),
+                    actor,
+                    critic,
+                    shared,
+                    agent,
+                )
                 queue.put(RolloutDone(spec.slot, len(rewards), sim_dt))
             if ended:
                 obs, _ = env.reset()
                 episode = _Episode()
     finally:
         env.close()
+
+
+Message = RolloutDone | EpisodeDone | WorkerExit | WorkerFailed
+
+
+class WorkerPool:
+    """Trainer-side handle on the worker processes: start, collect, reap, replace, stop.
+
+    Each process gets its own queue, so a worker killed while writing cannot jam the
+    others' queues. A worker that dies (non-zero exit, killed) before the step budget is
+    logged on stderr and replaced by a process with a fresh seed (its slot's launch count
+    goes up), at most ``max_restarts`` times per session.
+    """
+
+    def __init__(
+        self,
+        ctx: Any,
+        spec: WorkerSpec,
+        run_seed: int,
+        shared: SharedModels,
+        counter: Counter,
+        stop: Flag,
+        launches: list[int],
+        max_restarts: int,
+        join_timeout_s: float,
+    ) -> None:
+        self._ctx = ctx
+        self._spec = spec  # template; slot and seed are set per launch
+        self._run_seed = run_seed
+        self._shared = shared
+        self._counter = counter
+        self._stop = stop
+        self.launches = launches
+        self.restarts = 0
+        self._max_restarts = max_restarts
+        self._join_timeout_s = join_timeout_s
+        self._procs: dict[int, Any] = {}
+        self._queues: dict[int, Any] = {}
+        self._errors: dict[int, WorkerFailed] = {}
+        self._budget_reached_at: float | None = None
+
+    def start(self, slot: int) -> None:
+        """Launch a process for ``slot`` (seed from run seed, slot and launch count)."""
+        seed = derive_seed(self._run_seed, slot, self.launches[slot])
+        self.launches[slot] += 1
+        spec = dataclasses.replace(self._spec, slot=slot, seed=seed)
+        queue = self._ctx.Queue()
+        proc = self._ctx.Process(
+            target=run_worker,
+            name=f"a3c-worker-{slot}",
+            daemon=True,
+            args=(spec, self._shared, self._counter, self._stop, queue),
+        )
+        proc.start()
+        self._procs[slot], self._queues[slot] = proc, queue
+
+    def start_all(self, workers: int) -> None:
+        for slot in range(workers):
+            self.start(slot)
+
+    def pids(self) -> dict[int, int]:
+        """``slot -> pid`` of the live worker processes."""
+        return {s: p.pid for s, p in self._procs.items() if p.exitcode is None}
+
+    def all_done(self) -> bool:
+        return not self._procs
+
+    def poll(self) -> list[Message]:
+        """Collect every queued message, then reap (and replace) dead workers."""
+        messages = [m for slot in list(self._queues) for m in self._drain(slot)]
+        for slot, proc in list(self._procs.items()):
+            if proc.exitcode is not None:
+                messages += self._drain(slot)
+                self._reap(slot, proc)
+        return messages
+
+    def _drain(self, slot: int) -> list[Message]:
+        out: list[Message] = []
+        while True:
+            try:
+                msg = self._queues[slot].get_nowait()
+            except (Empty, EOFError, OSError):
+                return out
+            if isinstance(msg, WorkerFailed):
+                self._errors[slot] = msg
+            out.append(msg)
+
+    def _reap(self, slot: int, proc: Any) -> None:
+        code, pid = proc.exitcode, proc.pid
+        proc.join()
+        proc.close()
+        self._queues.pop(slot).close()
+        del self._procs[slot]
+        if code == 0:
+            return
+        err = self._errors.pop(slot, None)
+        why = err.error if err else (f"killed by signal {-code}" if code < 0 else f"exit {code}")
+        _log(f"worker {slot} (pid {pid}) died: {why}")
+        self._unstick_counter()
+        if err is not None and err.fatal:
+            raise TrainingError(f"worker {slot}: {err.error}")
+        if self._stop.value or self._counter_value() >= self._spec.step_budget:
+            return
+        if self.restarts >= self._max_restarts:
+            raise TrainingError(
+                f"workers died {self.restarts + 1} times; giving up (last: worker {slot}, {why})"
+            )
+        self.restarts += 1
+        self.start(slot)
+        _log(f"worker {slot} replaced (pid {self._procs[slot].pid})")
+
+    def _counter_value(self) -> int:
+        return int(self._counter.get_obj().value)  # lock-free read
+
+    def _unstick_counter(self) -> None:
+        """Release the step counter's lock if the dead worker died holding it."""
+        lock = self._counter.get_lock()
+        if lock.acquire(timeout=2.0):
+            lock.release()
+            return
+        _log("the dead worker held the step counter's lock; releasing it")
+        lock.release()
+
+    def enforce_join_timeout(self, now: float) -> None:
+        """Once the budget is reached, terminate workers still alive after the join timeout."""
+        if self._counter_value() < self._spec.step_budget:
+            return
+        if self._budget_reached_at is None:
+            self._budget_reached_at = now
+        elif now - self._budget_reached_at > self._join_timeout_s:
+            for slot, proc in self._procs.items():
+                if proc.exitcode is None:
+                    _log(f"worker {slot} (pid {proc.pid}) still running; terminating it")
+                    proc.terminate()
+
+    def shutdown(self, timeout_s: float) -> None:
+        """Stop every worker: set the stop flag, wait ``timeout_s``, terminate, then kill."""
+        self._stop.value = 1
+        deadline = time.monotonic() + timeout_s
+        while any(p.exitcode is None for p in self._procs.values()):
+            if time.monotonic() > deadline:
+                break
+            for slot in list(self._queues):
+                self._drain(slot)  # a full pipe would block a worker's exit
+            time.sleep(0.02)
+        for proc in self._procs.values():
+            if proc.exitcode is None:
+                proc.terminate()
+                proc.join(2.0)
+            if proc.exitcode is None:
+                proc.kill()
+            proc.join()
+            proc.close()
+        for queue in self._queues.values():
+            queue.close()
+        self._procs.clear()
+        self._queues.clear()
+
+
+def _log(message: str) -> None:
+    print(f"a3c: {message}", file=sys.stderr, flush=True)

@@ -105,7 +105,7 @@ class HighwayCruiseEnv(gym.Env[np.ndarray, np.ndarray]):
         return obs, info
 
     def step(self, action: np.ndarray) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:
-        if self._snapshot is None:
+        if self._snapshot is None or not self.bridge.running:
             raise RuntimeError("call reset() before step()")
         act = np.asarray(action, dtype=float).reshape(-1)
         if act.shape != (2,):
@@ -125,8 +125,6 @@ class HighwayCruiseEnv(gym.Env[np.ndarray, np.ndarray]):
         truncated = not terminated and self._steps >= self.max_steps
         reward = self.reward_spec.reward(terms, terminated)
         self._prev_accel = (a_x, a_y)
-        if terminated:
-            self._snapshot = None  # a finished episode needs a reset
         return obs, float(reward), terminated, truncated, info
 
     def render(self) -> np.ndarray | None:
@@ -134,7 +132,7 @@ class HighwayCruiseEnv(gym.Env[np.ndarray, np.ndarray]):
             return None
         from sumo_rl_drive.env.render import draw_frame
 
-        return draw_frame(self.geometry, self.ego.state, self.params, self._last_cars())
+        return draw_frame(self.geometry, self.ego.state, self.params, self.nearby_cars)
 
     def close(self) -> None:
         self.bridge.close()
@@ -213,14 +211,16 @@ class HighwayCruiseEnv(gym.Env[np.ndarray, np.ndarray]):
         lo, hi = lateral_extent(d, heading_error, self.params.length, self.params.width)
         return lo < -self.geometry.half_width or hi > self.geometry.half_width
 
-    def _last_cars(self) -> dict[str, Any]:
-        return self._snapshot.cars if self._snapshot is not None else {}
-
     # ------------------------------------------------------------------ helpers
     @property
     def episode_steps(self) -> int:
         """Steps taken in the current episode."""
         return self._steps
+
+    @property
+    def nearby_cars(self) -> dict[str, Any]:
+        """Background cars within 200 m at the last step (SUMO's view: front bumpers)."""
+        return self._snapshot.cars if self._snapshot is not None else {}
 
     @property
     def surroundings(self) -> Surroundings | None:

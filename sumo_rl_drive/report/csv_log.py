@@ -9,19 +9,37 @@ from __future__ import annotations
 import csv
 import io
 import os
-from collections.abc import Mapping, Sequence
+from collections import deque
+from collections.abc import Callable, Mapping, Sequence
+from dataclasses import dataclass, field
 from pathlib import Path
 from types import TracebackType
 
+EPISODES_NAME = "episodes.csv"
+PROGRESS_NAME = "progress.csv"
+
 EPISODE_COLUMNS: tuple[str, ...] = (
-    "worker", "episode", "global_step", "steps", "sim_time_s", "return", "end", "collisions",
-    "mean_speed_kmh", "wall_time_s",
+    "worker",
+    "episode",
+    "global_step",
+    "steps",
+    "sim_time_s",
+    "return",
+    "end",
+    "collisions",
+    "mean_speed_kmh",
+    "wall_time_s",
 )
 """``episodes.csv``: one row per finished episode (times in s, speed in km/h)."""
 
 PROGRESS_COLUMNS: tuple[str, ...] = (
-    "global_step", "episodes", "sim_time_s", "mean_return", "collisions_per_1000s",
-    "steps_per_s", "wall_time_s",
+    "global_step",
+    "episodes",
+    "sim_time_s",
+    "mean_return",
+    "collisions_per_1000s",
+    "steps_per_s",
+    "wall_time_s",
 )
 """``progress.csv``: one row per reporting window (cumulative counts and times, window rates)."""
 
@@ -39,8 +57,9 @@ class CsvLog:
         self._fsync = fsync
         existing = read_header(self.path)
         if existing is not None and existing != self.columns:
-            raise ValueError(f"{self.path}: header {list(existing)} differs from "
-                             f"{list(self.columns)}")
+            raise ValueError(
+                f"{self.path}: header {list(existing)} differs from {list(self.columns)}"
+            )
         self._file = open(self.path, "a", newline="", encoding="utf-8")
         self._writer = csv.DictWriter(
             self._file, fieldnames=self.columns, extrasaction="raise", lineterminator="\n"
@@ -54,8 +73,9 @@ class CsvLog:
         if set(row) != set(self.columns):
             missing = sorted(set(self.columns) - set(row))
             extra = sorted(set(row) - set(self.columns))
-            raise ValueError(f"{self.path.name}: row keys differ (missing {missing}, "
-                             f"extra {extra})")
+            raise ValueError(
+                f"{self.path.name}: row keys differ (missing {missing}, extra {extra})"
+            )
         self._writer.writerow(row)
         self._flush()
 
@@ -72,8 +92,12 @@ class CsvLog:
     def __enter__(self) -> CsvLog:
         return self
 
-    def __exit__(self, exc_type: type[BaseException] | None, exc: BaseException | None,
-                 tb: TracebackType | None) -> None:
+    def __exit__(
+        self,
+        exc_type: type[BaseException] | None,
+        exc: BaseException | None,
+        tb: TracebackType | None,
+    ) -> None:
         self.close()
 
 
@@ -150,3 +174,137 @@ def last_value(path: str | Path, column: str) -> str | None:
     with open(path, newline="", encoding="utf-8") as f:
         rows = list(csv.DictReader(f))
     return rows[-1].get(column) if rows else None
+
+
+class TrainingReport:
+    """Writes ``episodes.csv`` and ``progress.csv`` of a training run from worker records.
+
+    Episodes are numbered from ``episodes + 1`` in arrival order. A progress row is written
+    when the global step reaches the next multiple of ``report_every`` (one row, at the
+    highest multiple reached, if several were passed at once); its ``mean_return`` and
+    ``collisions_per_1000s`` cover the episodes finished and the simulated time since the
+    previous row (empty when undefined), ``episodes`` and ``sim_time_s`` are cumulative.
+
+    Args:
+        wall_clock: cumulative wall time of the run [s], including earlier sessions.
+    """
+
+    def __init__(
+        self,
+        out_dir: str | Path,
+        report_every: int,
+        *,
+        global_step: int = 0,
+        episodes: int = 0,
+        collisions: int = 0,
+        sim_time_s: float = 0.0,
+        wall_clock: Callable[[], float],
+    ) -> None:
+        out = Path(out_dir)
+        self.report_every = report_every
+        self.episodes = episodes
+        self.collisions = collisions
+        self.sim_time_s = sim_time_s
+        self._wall_clock = wall_clock
+        self.last_row: dict[str, object] | None = None
+        self._recent: deque[float] = deque(maxlen=100)
+        self._last_row_step = global_step
+        self._window = _Window(global_step, wall_clock())
+        self._episodes_log = CsvLog(out / EPISODES_NAME, EPISODE_COLUMNS)
+        self._progress_log = CsvLog(out / PROGRESS_NAME, PROGRESS_COLUMNS)
+
+    def episode(
+        self,
+        *,
+        worker: int,
+        global_step: int,
+        steps: int,
+        sim_time_s: float,
+        ret: float,
+        end: str,
+        collisions: int,
+        mean_speed_kmh: float,
+    ) -> None:
+        """Record a finished episode (``sim_time_s`` [s], ``mean_speed_kmh`` [km/h])."""
+        self.episodes += 1
+        self.collisions += collisions
+        self._recent.append(ret)
+        self._window.returns.append(ret)
+        self._window.collisions += collisions
+        self._episodes_log.write(
+            {
+                "worker": worker,
+                "episode": self.episodes,
+                "global_step": global_step,
+                "steps": steps,
+                "sim_time_s": round(sim_time_s, 6),
+                "return": ret,
+                "end": end,
+                "collisions": collisions,
+                "mean_speed_kmh": mean_speed_kmh,
+                "wall_time_s": round(self._wall_clock(), 3),
+            }
+        )
+
+    def add_sim_time(self, seconds: float) -> None:
+        """Count simulated time covered by the workers' steps [s]."""
+        self.sim_time_s += seconds
+        self._window.sim_time_s += seconds
+
+    def maybe_report(self, global_step: int) -> bool:
+        """Write a progress row if ``global_step`` reached the next multiple of report_every."""
+        boundary = global_step // self.report_every * self.report_every
+        if boundary <= self._last_row_step:
+            return False
+        self._write_row(boundary, global_step)
+        return True
+
+    def final_report(self, global_step: int) -> None:
+        """Write the last, possibly partial, window at ``global_step`` (if any steps are left)."""
+        if not self.maybe_report(global_step) and global_step > self._last_row_step:
+            self._write_row(global_step, global_step)
+
+    def _write_row(self, row_step: int, global_step: int) -> None:
+        w, wall = self._window, self._wall_clock()
+        elapsed = wall - w.start_wall_s
+        self._last_row_step = row_step
+        self.last_row = {
+            "global_step": row_step,
+            "episodes": self.episodes,
+            "sim_time_s": round(self.sim_time_s, 6),
+            "mean_return": sum(w.returns) / len(w.returns) if w.returns else None,
+            "collisions_per_1000s": _rate(w.collisions, w.sim_time_s),
+            "steps_per_s": round((global_step - w.start_step) / elapsed, 3)
+            if elapsed > 0
+            else None,
+            "wall_time_s": round(wall, 3),
+        }
+        self._progress_log.write(self.last_row)
+        self._window = _Window(global_step, wall)
+
+    def recent_mean_return(self) -> float | None:
+        """Mean return of this session's last (up to) 100 episodes."""
+        return sum(self._recent) / len(self._recent) if self._recent else None
+
+    def cumulative_collision_rate(self) -> float | None:
+        """Collisions per 1000 s simulated over the whole run (all sessions)."""
+        return _rate(self.collisions, self.sim_time_s)
+
+    def close(self) -> None:
+        """Close both files (idempotent)."""
+        self._episodes_log.close()
+        self._progress_log.close()
+
+
+@dataclass
+class _Window:
+    start_step: int
+    start_wall_s: float
+    returns: list[float] = field(default_factory=list)
+    collisions: int = 0
+    sim_time_s: float = 0.0
+
+
+def _rate(collisions: int, sim_time_s: float) -> float | None:
+    """Collisions per 1000 s of simulated time, ``None`` when no time was simulated."""
+    return round(1000.0 * collisions / sim_time_s, 6) if sim_time_s > 0 else None

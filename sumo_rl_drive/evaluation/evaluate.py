@@ -1,0 +1,155 @@
+"""``sumo-rl-drive evaluate``: score a policy or a baseline, headless and seeded.
+
+Episode ``k`` uses seed ``seed + k`` for every policy, so all four policies meet the
+same traffic. Writes ``evaluation.csv`` (one row per episode), ``summary.csv`` (mean and
+std per metric) and ``trajectory.csv`` (the ego and every car within 200 m, each step).
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+from collections.abc import Callable
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pandas as pd
+
+from sumo_rl_drive.env.highway import HighwayCruiseEnv
+from sumo_rl_drive.errors import ConfigError
+from sumo_rl_drive.evaluation.drivers import LaneKeepingDriver
+from sumo_rl_drive.evaluation.metrics import METRIC_COLUMNS, episode_metrics
+from sumo_rl_drive.report.csv_log import CsvLog
+from sumo_rl_drive.scenario import CAR_LENGTH_M, load_scenario
+
+POLICIES = ("a3c", "sumo", "keep-lane", "random")
+EVALUATION_COLUMNS = ["policy", "episode", "seed", *METRIC_COLUMNS]
+TRAJECTORY_COLUMNS = ["episode", "t", "vehicle", "is_ego", "ring_s", "lateral_m", "x", "y", "speed_kmh", "lane"]
+
+Actor = Callable[[np.ndarray, HighwayCruiseEnv], np.ndarray]
+
+
+def make_actor(policy: str, checkpoint: str | None, seed: int) -> Actor:
+    """A function (obs, env) -> action for one of :data:`POLICIES`."""
+    if policy == "a3c":
+        if not checkpoint:
+            raise ConfigError("--checkpoint: required with --policy a3c")
+        from sumo_rl_drive.a3c.checkpoint import load_policy
+
+        actor, _ = load_policy(checkpoint)
+        return lambda obs, env: actor.act(obs, deterministic=True)
+    if policy == "keep-lane":
+        driver = LaneKeepingDriver(lane=0, desired_speed_kmh=110.0)
+        return lambda obs, env: driver.act(env)
+    if policy == "random":
+        rng = np.random.default_rng(seed)
+        return lambda obs, env: rng.uniform(-1.0, 1.0, size=2).astype(np.float32)
+    if policy == "sumo":
+        return lambda obs, env: np.zeros(2, dtype=np.float32)  # SUMO drives; ignored
+    raise ConfigError(f"--policy: {policy!r} unknown; allowed: {', '.join(POLICIES)}")
+
+
+def evaluate(
+    policy: str,
+    scenario_file: str | Path,
+    episodes: int,
+    seed: int,
+    out_dir: Path,
+    checkpoint: str | None = None,
+) -> pd.DataFrame:
+    """Run ``episodes`` episodes and write the CSVs; returns the per-episode table."""
+    if episodes < 1:
+        raise ConfigError(f"--episodes: {episodes} must be >= 1")
+    sc = load_scenario(scenario_file)
+    act = make_actor(policy, checkpoint, seed)
+    env = HighwayCruiseEnv(sc, ego_driver="sumo" if policy == "sumo" else "policy")
+    out_dir.mkdir(parents=True, exist_ok=True)
+    for name in ("evaluation.csv", "trajectory.csv", "summary.csv"):
+        (out_dir / name).unlink(missing_ok=True)  # a new evaluation replaces the old one
+    rows = []
+    try:
+        with CsvLog(out_dir / "evaluation.csv", EVALUATION_COLUMNS) as ev_log, CsvLog(
+            out_dir / "trajectory.csv", TRAJECTORY_COLUMNS
+        ) as traj_log:
+            for k in range(episodes):
+                ego, cars = _run_episode(env, act, seed + k, k, traj_log)
+                row = {"policy": policy, "episode": k, "seed": seed + k}
+                row.update(episode_metrics(ego, cars, env.dt, env.geometry.length))
+                ev_log.write(row)
+                rows.append(row)
+    finally:
+        env.close()
+    table = pd.DataFrame(rows, columns=EVALUATION_COLUMNS)
+    summarize(table).to_csv(out_dir / "summary.csv", index=False)
+    return table
+
+
+def _run_episode(
+    env: HighwayCruiseEnv, act: Actor, seed: int, episode: int, traj: CsvLog
+) -> tuple[pd.DataFrame, pd.DataFrame]:
+    obs, info = env.reset(seed=seed)
+    ego_rows: list[dict[str, Any]] = []
+    car_rows: list[dict[str, Any]] = []
+    g = env.geometry
+    while True:
+        obs, reward, term, trunc, info = env.step(act(obs, env))
+        st = env.ego.state
+        t = info["sim_time_s"]
+        ego_rows.append({
+            "t": t, "reward": reward, "speed_kmh": info["speed_kmh"], "lane": info["lane_index"],
+            "lane_offset": info["lane_offset"], "leader_gap_m": info["leader_gap_m"],
+            "accel": st.accel, "collision": info["collision"], "offroad": info["offroad"],
+            "ring_s": info["ring_s"],
+        })  # fmt: skip
+        traj.write({
+            "episode": episode, "t": t, "vehicle": "ego", "is_ego": 1, "ring_s": round(info["ring_s"], 3),
+            "lateral_m": round(g.project(st.x, st.y).d, 3), "x": round(st.x, 3), "y": round(st.y, 3),
+            "speed_kmh": round(info["speed_kmh"], 3), "lane": info["lane_index"],
+        })  # fmt: skip
+        for vid, car in env.nearby_cars.items():
+            cx = car.x - CAR_LENGTH_M / 2 * math.cos(car.heading)
+            cy = car.y - CAR_LENGTH_M / 2 * math.sin(car.heading)
+            pr = g.project(cx, cy)
+            car_rows.append({"t": t, "vehicle": vid, "ring_s": pr.s, "lane": car.lane})
+            traj.write({
+                "episode": episode, "t": t, "vehicle": vid, "is_ego": 0, "ring_s": round(pr.s, 3),
+                "lateral_m": round(pr.d, 3), "x": round(cx, 3), "y": round(cy, 3),
+                "speed_kmh": round(car.speed * 3.6, 3), "lane": car.lane,
+            })  # fmt: skip
+        if term or trunc:
+            break
+    cars = pd.DataFrame(car_rows, columns=["t", "vehicle", "ring_s", "lane"])
+    return pd.DataFrame(ego_rows), cars
+
+
+def summarize(table: pd.DataFrame) -> pd.DataFrame:
+    """Mean and std of each metric per policy (one row per policy)."""
+    out = []
+    for policy, g in table.groupby("policy", sort=False):
+        row: dict[str, Any] = {"policy": policy, "episodes": len(g)}
+        for col in METRIC_COLUMNS:
+            vals = pd.to_numeric(g[col], errors="coerce")
+            row[f"{col}_mean"] = vals.mean()
+            row[f"{col}_std"] = vals.std(ddof=0)
+        out.append(row)
+    return pd.DataFrame(out)
+
+
+def format_summary(summary: pd.DataFrame) -> str:
+    """The summary as a text table, ``mean ± std`` per metric."""
+    lines = []
+    for _, r in summary.iterrows():
+        lines.append(f"policy {r['policy']} ({r['episodes']} episodes)")
+        for col in METRIC_COLUMNS:
+            lines.append(f"  {col:22s} {r[f'{col}_mean']:10.3f} ± {r[f'{col}_std']:.3f}")
+    return "\n".join(lines)
+
+
+def run_evaluation_cli(a: argparse.Namespace) -> int:
+    """The ``evaluate`` command."""
+    out = Path(a.out)
+    evaluate(a.policy, a.scenario, a.episodes, a.seed, out, a.checkpoint)
+    print(format_summary(pd.read_csv(out / "summary.csv")))
+    print(f"wrote {out / 'evaluation.csv'}, {out / 'summary.csv'}, {out / 'trajectory.csv'}")
+    return 0

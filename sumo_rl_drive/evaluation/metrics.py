@@ -1,0 +1,93 @@
+"""Behaviour metrics of one evaluation episode, computed from its recorded trajectory.
+
+Inputs are two tables (pandas DataFrames) recorded every step:
+
+- ``ego``: ``t`` [s], ``reward``, ``speed_kmh``, ``lane`` (0 traveling, 1 passing),
+  ``lane_offset`` (p), ``leader_gap_m`` (inf if no leader), ``accel`` (the ego's actual
+  longitudinal acceleration [m/s²]), ``collision`` and ``offroad`` (bool), ``ring_s`` [m];
+- ``cars``: ``t``, ``vehicle``, ``ring_s``, ``lane`` for the cars near the ego.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pandas as pd
+
+METRIC_COLUMNS = [
+    "sim_time_s",
+    "return",
+    "collisions",
+    "collisions_per_1000s",
+    "offroad",
+    "mean_speed_kmh",
+    "traveling_lane_share",
+    "lane_changes",
+    "overtakes",
+    "lane_change_gap_m",
+    "mean_abs_jerk",
+]
+#: The ego counts as "at its lane centre" within this distance in p (0.1 = 0.35 m).
+CENTRE_BAND_P = 0.1
+#: A car counts as passed when it goes from ahead to behind within this range [m].
+PASS_RANGE_M = 50.0
+
+
+def lane_change_starts(ego: pd.DataFrame) -> list[int]:
+    """Row positions where a change from the traveling to the passing lane starts.
+
+    The start is the last step before the lane crossing at which the ego was still at
+    the traveling lane's centre (|p + 0.5| ≤ ``CENTRE_BAND_P``).
+    """
+    lanes = ego["lane"].to_numpy()
+    p = ego["lane_offset"].to_numpy()
+    starts = []
+    for i in np.flatnonzero((lanes[1:] == 1) & (lanes[:-1] == 0)) + 1:
+        j = i - 1
+        while j > 0 and abs(p[j] + 0.5) > CENTRE_BAND_P and lanes[j] == 0:
+            j -= 1
+        starts.append(int(j))
+    return starts
+
+
+def count_overtakes(ego: pd.DataFrame, cars: pd.DataFrame, ring_length: float) -> int:
+    """Traveling-lane cars that went from ahead of the ego to behind it."""
+    if cars.empty:
+        return 0
+    ego_s = ego.set_index("t")["ring_s"]
+    tl = cars[cars["lane"] == 0].join(ego_s.rename("ego_s"), on="t")
+    half = ring_length / 2
+    tl = tl.assign(delta=(tl["ring_s"] - tl["ego_s"] + half) % ring_length - half)
+    passes = 0
+    for _, g in tl.sort_values("t").groupby("vehicle"):
+        d = g["delta"].to_numpy()
+        near = np.abs(d) < PASS_RANGE_M
+        passes += int(np.sum((d[:-1] > 0) & (d[1:] <= 0) & near[:-1] & near[1:]))
+    return passes
+
+
+def episode_metrics(ego: pd.DataFrame, cars: pd.DataFrame, dt: float, ring_length: float) -> dict[str, float]:
+    """The metrics of :data:`METRIC_COLUMNS` for one episode."""
+    n = len(ego)
+    sim_time = n * dt
+    collisions = int(ego["collision"].sum())
+    lanes = ego["lane"].to_numpy()
+    starts = lane_change_starts(ego)
+    gaps = [ego["leader_gap_m"].iloc[i] for i in starts]
+    gaps = [g for g in gaps if math.isfinite(g)]
+    accel = ego["accel"].to_numpy()
+    jerk = np.abs(np.diff(accel)) / dt if n > 1 else np.zeros(0)
+    return {
+        "sim_time_s": round(sim_time, 6),
+        "return": float(ego["reward"].sum()),
+        "collisions": collisions,
+        "collisions_per_1000s": 1000.0 * collisions / sim_time if sim_time > 0 else 0.0,
+        "offroad": int(ego["offroad"].any()),
+        "mean_speed_kmh": float(ego["speed_kmh"].mean()) if n else 0.0,
+        "traveling_lane_share": float(np.mean(lanes == 0)) if n else 0.0,
+        "lane_changes": int(np.sum(lanes[1:] != lanes[:-1])),
+        "overtakes": count_overtakes(ego, cars, ring_length),
+        "lane_change_gap_m": float(np.mean(gaps)) if gaps else float("nan"),
+        "mean_abs_jerk": float(jerk.mean()) if jerk.size else 0.0,
+    }

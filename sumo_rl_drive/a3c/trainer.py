@@ -258,7 +258,7 @@ def _write_run_config(
     }
     path = config.out_dir / CONFIG_NAME
     tmp = path.with_name(f".{path.name}.tmp")
-    tmp.write_text(yaml.safe_dump(doc, sort_keys=False), encoding="utf-8")
+    tmp.write_text(yaml.safe_dump(_plain(doc), sort_keys=False), encoding="utf-8")
     tmp.replace(path)
 
 
@@ -270,9 +270,9 @@ def _plain(obj: Any) -> Any:
         return [_plain(v) for v in obj]
     if isinstance(obj, np.generic):
         return obj.item()
-    if obj is None or isinstance(obj, bool | int | float | str):
+    if obj is None or isinstance(obj, bool | float) or type(obj) is int:
         return obj
-    return str(obj)
+    return str(obj)  # also turns str subclasses such as torch's version into str
 
 
 class _Session:

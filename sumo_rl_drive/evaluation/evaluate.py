@@ -15,6 +15,7 @@ from typing import Any
 
 import numpy as np
 import pandas as pd
+import yaml
 
 from sumo_rl_drive.env.highway import HighwayCruiseEnv
 from sumo_rl_drive.errors import ConfigError
@@ -80,6 +81,12 @@ def evaluate(
                 rows.append(row)
     finally:
         env.close()
+    meta = {
+        "policy": policy, "checkpoint": checkpoint, "scenario": str(Path(scenario_file).resolve()),
+        "network": str(sc.network_path), "ring_length_m": env.geometry.length,
+        "episodes": episodes, "seed": seed,
+    }  # fmt: skip
+    (out_dir / "evaluation.yaml").write_text(yaml.safe_dump(meta, sort_keys=False), encoding="utf-8")
     table = pd.DataFrame(rows, columns=EVALUATION_COLUMNS)
     summarize(table).to_csv(out_dir / "summary.csv", index=False)
     return table

@@ -1,0 +1,125 @@
+"""The passing track (like the paper's overtaking figure) and a frame strip of one overtake.
+
+Both are drawn from an evaluation folder's ``trajectory.csv``: the ego and the nearby
+cars at 1 s intervals along the unrolled ring, lanes drawn, speed shown by colour.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import tempfile
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+from matplotlib.backends.backend_agg import FigureCanvasAgg
+from matplotlib.figure import Figure
+
+
+def _save(fig: Figure, out: Path) -> Path:
+    FigureCanvasAgg(fig)
+    fd, tmp = tempfile.mkstemp(dir=out.parent, prefix=f".{out.name}.", suffix=".png")
+    os.close(fd)
+    try:
+        fig.savefig(tmp, dpi=110)
+        os.replace(tmp, out)
+    finally:
+        Path(tmp).unlink(missing_ok=True)
+    return out
+
+
+def first_overtake(traj: pd.DataFrame) -> tuple[int, float] | None:
+    """(episode, time [s]) of the first change from the traveling to the passing lane."""
+    ego = traj[traj["is_ego"] == 1].sort_values(["episode", "t"])
+    for ep, g in ego.groupby("episode"):
+        lanes = g["lane"].to_numpy()
+        idx = np.flatnonzero((lanes[1:] == 1) & (lanes[:-1] == 0))
+        if idx.size:
+            return int(ep), float(g["t"].iloc[idx[0] + 1])
+    return None
+
+
+def plot_passing_track(traj: pd.DataFrame, out: Path, ring_length: float, window_s: float = 16.0) -> Path | None:
+    """Draw the ego and cars within 200 m every 1 s around the first lane change."""
+    found = first_overtake(traj)
+    if found is None:
+        return None
+    ep, t_change = found
+    g = traj[(traj["episode"] == ep) & (traj["t"] >= t_change - window_s / 2) & (traj["t"] <= t_change + window_s / 2)]
+    g = g[np.isclose(g["t"] % 1.0, 0.0, atol=1e-6) | np.isclose(g["t"] % 1.0, 1.0, atol=1e-6)]
+    ego = g[g["is_ego"] == 1]
+    if ego.empty:
+        return None
+    s0 = float(ego["ring_s"].iloc[0])
+
+    def unroll(s: pd.Series) -> np.ndarray:
+        return ((s.to_numpy() - s0 + ring_length / 2) % ring_length) - ring_length / 2
+
+    fig = Figure(figsize=(11, 3.6))
+    ax = fig.add_subplot(1, 1, 1)
+    for y in (-3.5, 0.0, 3.5):
+        ax.axhline(y, color="0.3", lw=1.5 if y else 0.8, ls="-" if y else "--")
+    cars = g[g["is_ego"] == 0]
+    sc = ax.scatter(unroll(cars["ring_s"]), cars["lateral_m"], c=cars["speed_kmh"], cmap="viridis",
+                    vmin=60, vmax=140, marker="s", s=28, alpha=0.55, label="other cars")  # fmt: skip
+    ax.scatter(unroll(ego["ring_s"]), ego["lateral_m"], c=ego["speed_kmh"], cmap="viridis", vmin=60,
+               vmax=140, marker="o", s=70, edgecolors="red", linewidths=1.5, label="ego")  # fmt: skip
+    for x, y, v in zip(unroll(ego["ring_s"]), ego["lateral_m"], ego["speed_kmh"]):
+        ax.annotate(f"{v:.0f}", (x, y), textcoords="offset points", xytext=(0, 8), fontsize=7, ha="center")
+    fig.colorbar(sc, ax=ax, label="speed [km/h]")
+    ax.set_xlabel("distance along the ring from the ego's first position [m]")
+    ax.set_ylabel("lateral offset [m] (+ left)")
+    ax.set_ylim(-5, 5)
+    ax.set_title(f"passing track, episode {ep}, 1 s intervals around t = {t_change:.1f} s "
+                 f"(ego speed labelled in km/h)")  # fmt: skip
+    ax.legend(loc="lower right", fontsize=8)
+    fig.tight_layout()
+    return _save(fig, out)
+
+
+def frame_strip(traj: pd.DataFrame, net_file: Path, out: Path, frames: int = 6, spacing_s: float = 2.0) -> Path | None:
+    """A vertical strip of env-renderer frames around the first lane change."""
+    from PIL import Image
+
+    from sumo_rl_drive.env.highway import road_geometry
+    from sumo_rl_drive.env.render import draw_frame
+    from sumo_rl_drive.scenario import CAR_LENGTH_M
+    from sumo_rl_drive.sim.bridge import CarState
+    from sumo_rl_drive.vehicle.model import VehicleParams, VehicleState
+
+    found = first_overtake(traj)
+    if found is None:
+        return None
+    ep, t_change = found
+    geometry = road_geometry(net_file)
+    g = traj[traj["episode"] == ep]
+    ego_all = g[g["is_ego"] == 1].set_index("t").sort_index()
+    images = []
+    for k in range(frames):
+        t = round(t_change + (k - frames // 2) * spacing_s, 1)
+        if t not in ego_all.index:
+            continue
+        e = ego_all.loc[t]
+        prev_t = round(t - 0.1, 1)
+        if prev_t in ego_all.index:
+            p = ego_all.loc[prev_t]
+            yaw = math.atan2(e["y"] - p["y"], e["x"] - p["x"])
+        else:
+            yaw = geometry.point_at(e["ring_s"])[2]
+        ego = VehicleState(float(e["x"]), float(e["y"]), yaw, float(e["speed_kmh"]) / 3.6)
+        cars = {}
+        for _, c in g[(np.isclose(g["t"], t)) & (g["is_ego"] == 0)].iterrows():
+            h = geometry.point_at(c["ring_s"])[2]
+            fx, fy = c["x"] + CAR_LENGTH_M / 2 * math.cos(h), c["y"] + CAR_LENGTH_M / 2 * math.sin(h)
+            cars[c["vehicle"]] = CarState(fx, fy, h, c["speed_kmh"] / 3.6, int(c["lane"]))
+        images.append(draw_frame(geometry, ego, VehicleParams(), cars))
+    if not images:
+        return None
+    strip = np.concatenate([np.pad(im, ((0, 4), (0, 0), (0, 0)), constant_values=255) for im in images])
+    fd, tmp = tempfile.mkstemp(dir=out.parent, prefix=f".{out.name}.", suffix=".png")
+    os.close(fd)
+    Image.fromarray(strip).save(tmp)
+    os.replace(tmp, out)
+    return out
+

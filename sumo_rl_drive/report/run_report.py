@@ -1,0 +1,52 @@
+"""``sumo-rl-drive report DIR``: PNG plots of a training run or an evaluation folder."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import pandas as pd
+import yaml
+
+from sumo_rl_drive.errors import ConfigError
+
+
+def write_report(run_dir: Path) -> list[Path]:
+    """Training plots (return, collisions per 1000 s) and/or evaluation plots."""
+    if not run_dir.is_dir():
+        raise ConfigError(f"{run_dir}: no such folder")
+    written: list[Path] = []
+    if (run_dir / "progress.csv").exists() or (run_dir / "episodes.csv").exists():
+        from sumo_rl_drive.report.plots import plot_training
+
+        written += plot_training(run_dir)
+    if (run_dir / "trajectory.csv").exists():
+        written += _evaluation_plots(run_dir)
+    if not written:
+        raise ConfigError(f"{run_dir}: no episodes.csv/progress.csv (training) or trajectory.csv (evaluation)")
+    return written
+
+
+def _evaluation_plots(run_dir: Path) -> list[Path]:
+    from sumo_rl_drive.report.passing_track import frame_strip, plot_passing_track
+
+    traj = pd.read_csv(run_dir / "trajectory.csv")
+    net_file, ring_length = _network_of(run_dir)
+    out: list[Path] = []
+    track = plot_passing_track(traj, run_dir / "passing_track.png", ring_length)
+    if track:
+        out.append(track)
+        if net_file is not None:
+            strip = frame_strip(traj, net_file, run_dir / "overtake_frames.png")
+            if strip:
+                out.append(strip)
+    else:
+        print(f"{run_dir}: the ego never changed to the passing lane; no passing track drawn")
+    return out
+
+
+def _network_of(run_dir: Path) -> tuple[Path | None, float]:
+    meta = run_dir / "evaluation.yaml"
+    if meta.exists():
+        info = yaml.safe_load(meta.read_text(encoding="utf-8"))
+        return Path(info["network"]), float(info["ring_length_m"])
+    return None, 1770.0

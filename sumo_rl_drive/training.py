@@ -1,0 +1,89 @@
+"""``sumo-rl-drive train``: the A3C learner on the SUMO highway env.
+
+This module joins the scenario (env) side and the learner side: a picklable env factory
+that each worker process calls to build its own env (its own libsumo), and the resolved
+configuration written next to the reports.
+"""
+
+from __future__ import annotations
+
+import platform
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import gymnasium
+
+from sumo_rl_drive.scenario import load_scenario
+
+
+@dataclass(frozen=True)
+class EnvFactory:
+    """Builds the highway env of one worker; picklable, so spawned workers can call it."""
+
+    scenario_file: str
+
+    def __call__(self, seed: int) -> gymnasium.Env[Any, Any]:
+        """A new env; the worker's first ``reset(seed=seed)`` seeds it and starts SUMO."""
+        from sumo_rl_drive.env.highway import HighwayCruiseEnv
+
+        return HighwayCruiseEnv(self.scenario_file)
+
+
+def versions() -> dict[str, str]:
+    """Versions of what a run depends on, for the run's config file."""
+    import numpy
+    import sumolib
+    import torch
+
+    import sumo_rl_drive
+
+    return {
+        "sumo_rl_drive": sumo_rl_drive.__version__,
+        "python": platform.python_version(),
+        "torch": torch.__version__,
+        "numpy": numpy.__version__,
+        "gymnasium": gymnasium.__version__,
+        "sumolib": getattr(sumolib, "__version__", "1.28.0"),
+    }
+
+
+def run_training(
+    scenario: str,
+    agent: str,
+    workers: int,
+    steps: int,
+    out: Path,
+    seed: int,
+    resume: bool,
+    progress: bool,
+) -> int:
+    """Validate the files, then train; returns the exit code."""
+    from sumo_rl_drive.a3c.config import load_agent
+    from sumo_rl_drive.a3c.trainer import TrainConfig, train
+
+    sc = load_scenario(scenario)
+    agent_cfg = load_agent(agent)
+    resolved = {
+        "scenario_file": str(Path(scenario).resolve()),
+        "scenario": sc.model_dump(mode="json"),
+        "reward": sc.reward_spec().to_dict(),
+        "agent_file": str(Path(agent).resolve()),
+        "versions": versions(),
+    }
+    summary = train(
+        TrainConfig(
+            env_factory=EnvFactory(str(Path(scenario).resolve())),
+            agent=agent_cfg,
+            out_dir=out,
+            steps=steps,
+            workers=workers,
+            seed=seed,
+            resume=resume,
+            resolved_config=resolved,
+            progress=progress,
+        )
+    )
+    if not progress:
+        print(summary)
+    return 0

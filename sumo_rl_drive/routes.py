@@ -119,8 +119,8 @@ def types_and_routes_xml(scenario: Scenario, geometry: RoadGeometry, ego_length:
         )
     lines.append(
         f'    <vType id="{EGO_TYPE}" length="{ego_length:g}" width="{ego_width:g}" minGap="0" '
-        f'maxSpeed="70" speedFactor="1" speedDev="0" sigma="0" accel="10" decel="10" '
-        f'emergencyDecel="10" color="1,0,0"/>'
+        f'maxSpeed="70" speedFactor="1" speedDev="0" sigma="0" accel="4" decel="4.5" '
+        f'emergencyDecel="9" color="1,0,0"/>'
     )
     lines.append(
         f'    <vType id="{EGO_SUMO_TYPE}" length="{ego_length:g}" width="{ego_width:g}" '

@@ -10,6 +10,7 @@ message names the file, the field and what is allowed.
 from __future__ import annotations
 
 import math
+import re
 from pathlib import Path
 from typing import Any, Literal
 
@@ -30,7 +31,7 @@ Range = tuple[float, float]
 
 
 class _Model(BaseModel):
-    model_config = ConfigDict(extra="forbid", frozen=True)
+    model_config = ConfigDict(extra="forbid", frozen=True, allow_inf_nan=False)
 
 
 class NetworkConfig(_Model):
@@ -53,7 +54,8 @@ class LaneTraffic(_Model):
     def _density(cls, v: float | Range) -> float | Range:
         lo, hi = (v, v) if isinstance(v, (int, float)) else v
         if lo < 0 or hi < lo:
-            raise ValueError("must be >= 0 (a range as [low, high] with low <= high)")
+            got = list(v) if isinstance(v, tuple) else v
+            raise ValueError(f"must be >= 0, or a range [low, high] with low <= high, got {got}")
         return v
 
     @model_validator(mode="after")
@@ -101,14 +103,16 @@ class EgoStart(_Model):
     def _speed(cls, v: Any) -> Any:
         vals = [v] if isinstance(v, (int, float)) else (v if isinstance(v, tuple) else [])
         if any(x < 0 or x > 200 for x in vals):
-            raise ValueError("must be within [0, 200] km/h")
+            raise ValueError(f"must be within [0, 200] km/h (got {v!r})")
+        if isinstance(v, tuple) and v[0] > v[1]:
+            raise ValueError(f"a range must be [low, high] with low <= high (got {list(v)})")
         return v
 
     @field_validator("position_m")
     @classmethod
     def _position(cls, v: Any) -> Any:
         if isinstance(v, (int, float)) and v < 0:
-            raise ValueError("must be >= 0 m (ring coordinate)")
+            raise ValueError(f"must be >= 0 m (ring coordinate) or 'random' (got {v})")
         return v
 
 
@@ -195,12 +199,22 @@ def load_scenario(path: str | Path) -> Scenario:
 def scenario_from_dict(raw: dict[str, Any], source: Path | None = None) -> Scenario:
     """Validate a scenario given as a dict (as parsed from YAML)."""
     where = str(source) if source else "scenario"
+    if "source" in raw:  # set by the loader, not a scenario field
+        allowed = ", ".join(_allowed_keys(()))
+        raise ConfigError(f"{where}: source: unknown field; allowed: {allowed}")
     try:
         sc = Scenario.model_validate({**raw, "source": source})
     except ValidationError as e:
         err = e.errors()[0]
-        field = ".".join(str(p) for p in err["loc"] if not str(p).startswith(("function-", "tuple[")))
-        raise ConfigError(f"{where}: {field or 'scenario'}: {_message(err)}") from None
+        loc = [p for p in err["loc"] if not str(p).startswith("function-")]
+        union = next((i for i, p in enumerate(loc) if _is_union_tag(p)), None)
+        if union is not None:  # pydantic reports each alternative apart: say what all allow
+            field = ".".join(str(p) for p in loc[:union])
+            allowed = _UNION_ALLOWED.get(str(loc[union - 1]), "one of the documented forms")
+            got = _input(e, loc[:union])
+            raise ConfigError(f"{where}: {field}: expected {allowed} (got {got!r})") from None
+        field = ".".join(str(p) for p in loc)
+        raise ConfigError(f"{where}: {field or 'scenario'}: {_message(err, tuple(loc))}") from None
     if not sc.network_path.is_file():
         raise ConfigError(f"{where}: network.file: {sc.network_path} does not exist "
                           f"(build it with `sumo-rl-drive network build`)")
@@ -210,8 +224,14 @@ def scenario_from_dict(raw: dict[str, Any], source: Path | None = None) -> Scena
 
 
 def _check_side(sc: Scenario, where: str) -> None:
-    with open(sc.network_path, encoding="utf-8") as f:
-        lefthand = 'lefthand="true"' in f.read(4096)
+    with open(sc.network_path, encoding="utf-8", errors="replace") as f:
+        head = f.read(4096)
+    if not re.search(r"<net[\s>]", head):
+        raise ConfigError(
+            f"{where}: network.file: {sc.network.file} is not a SUMO network (no <net> element); "
+            f"build one with `sumo-rl-drive network build`"
+        )
+    lefthand = 'lefthand="true"' in head
     if lefthand != (sc.network.driving_side == "left"):
         built = "left" if lefthand else "right"
         raise ConfigError(
@@ -220,14 +240,51 @@ def _check_side(sc: Scenario, where: str) -> None:
         )
 
 
-def _message(err: Any) -> str:
+#: What the fields with several accepted forms (pydantic unions) allow, for messages.
+_UNION_ALLOWED = {
+    "density_per_km": "a number >= 0 [cars/km] or a [low, high] pair",
+    "speed_kmh": "a number in [0, 200] [km/h], a [low, high] pair, or 'random'",
+    "position_m": "a number >= 0 [m] (ring coordinate) or 'random'",
+    "reward": "a preset name or an inline spec mapping {name, gamma, terms}",
+}
+
+
+def _is_union_tag(p: Any) -> bool:
+    """Whether a pydantic error location part names a union alternative, not a field."""
+    return isinstance(p, str) and (p in ("float", "int", "str", "bool") or "[" in p)
+
+
+def _input(e: ValidationError, field_loc: list[Any]) -> Any:
+    """The raw input of the union field at ``field_loc`` (not one of its items)."""
+    for err in e.errors():
+        if len(err["loc"]) == len(field_loc) + 1:  # the field plus an alternative's tag
+            return err.get("input")
+    return e.errors()[0].get("input")
+
+
+def _allowed_keys(parent: tuple[Any, ...]) -> list[str]:
+    """Field names of the model at ``parent`` (a location of nested fields)."""
+    model: type[BaseModel] = Scenario
+    for p in parent:
+        info = model.model_fields.get(str(p))
+        ann = info.annotation if info else None
+        if not (isinstance(ann, type) and issubclass(ann, BaseModel)):
+            return []
+        model = ann
+    return [k for k in model.model_fields if k != "source"]
+
+
+def _message(err: Any, loc: tuple[Any, ...] = ()) -> str:
     kind, msg = err["type"], err["msg"]
     if kind == "extra_forbidden":
-        return "unknown field"
+        allowed = _allowed_keys(loc[:-1])
+        return f"unknown field; allowed: {', '.join(allowed)}" if allowed else "unknown field"
     if kind == "missing":
         return "missing field"
     if kind == "value_error":
         return msg.removeprefix("Value error, ")
+    if kind in ("model_type", "model_attributes_type", "dict_type"):
+        return f"expected a mapping of fields (got {err.get('input')!r})"
     inp = err.get("input")
     return f"{msg} (got {inp!r})" if not isinstance(inp, dict) else msg
 

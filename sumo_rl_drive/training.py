@@ -14,6 +14,7 @@ from typing import Any
 
 import gymnasium
 
+from sumo_rl_drive.reward import load_reward
 from sumo_rl_drive.scenario import load_scenario
 
 
@@ -22,12 +23,16 @@ class EnvFactory:
     """Builds the highway env of one worker; picklable, so spawned workers can call it."""
 
     scenario_file: str
+    reward: str | dict[str, Any] | None = None  # overrides the scenario's reward if set
 
     def __call__(self, seed: int) -> gymnasium.Env[Any, Any]:
         """A new env; the worker's first ``reset(seed=seed)`` seeds it and starts SUMO."""
         from sumo_rl_drive.env.highway import HighwayCruiseEnv
 
-        return HighwayCruiseEnv(self.scenario_file)
+        sc = load_scenario(self.scenario_file)
+        if self.reward is not None:
+            sc = sc.model_copy(update={"reward": self.reward})
+        return HighwayCruiseEnv(sc)
 
 
 def versions() -> dict[str, str]:
@@ -68,12 +73,17 @@ def run_training(
         "scenario_file": str(Path(scenario).resolve()),
         "scenario": sc.model_dump(mode="json"),
         "reward": sc.reward_spec().to_dict(),
+        "training_reward": (
+            load_reward(agent_cfg.training_reward, source="training_reward").to_dict()
+            if agent_cfg.training_reward is not None
+            else None
+        ),
         "agent_file": str(Path(agent).resolve()),
         "versions": versions(),
     }
     summary = train(
         TrainConfig(
-            env_factory=EnvFactory(str(Path(scenario).resolve())),
+            env_factory=EnvFactory(str(Path(scenario).resolve()), agent_cfg.training_reward),
             agent=agent_cfg,
             out_dir=out,
             steps=steps,

@@ -6,7 +6,7 @@ from pathlib import Path
 from typing import Any
 
 import yaml
-from pydantic import BaseModel, ConfigDict, Field, PositiveInt, ValidationError
+from pydantic import BaseModel, ConfigDict, Field, PositiveInt, ValidationError, field_validator
 
 from sumo_rl_drive.errors import ConfigError
 
@@ -72,6 +72,23 @@ class AgentConfig(BaseModel):
     report_every: int = Field(
         default=5_000, ge=1, description="Write a progress.csv row every this many global steps."
     )
+    training_reward: str | dict[str, Any] | None = Field(
+        default=None,
+        description="Reward the learner trains on (a preset name or an inline spec); null = "
+        "the scenario's. Evaluation always scores with the scenario's reward.",
+    )
+
+    @field_validator("training_reward")
+    @classmethod
+    def _reward(cls, v: str | dict[str, Any] | None) -> str | dict[str, Any] | None:
+        if v is not None:
+            from sumo_rl_drive.reward import load_reward
+
+            try:
+                load_reward(v, source="training_reward")
+            except ConfigError as e:
+                raise ValueError(str(e)) from None
+        return v
 
 
 def load_agent(path: str | Path) -> AgentConfig:

@@ -79,9 +79,11 @@ class WorkerFailed(NamedTuple):
 
 
 class Counter(Protocol):
-    """The shared global step counter (``multiprocessing.Value('q', lock=Lock())``)."""
+    """The shared global step counter: ``multiprocessing.Value('q', lock=ctx.Lock())``.
 
-    value: int
+    A plain (non-reentrant) lock, so the trainer can release it if a worker is killed while
+    holding it; access the number through ``get_obj().value`` (``.value`` locks again).
+    """
 
     def get_lock(self) -> Any: ...
 
@@ -126,10 +128,11 @@ def derive_seed(run_seed: int, slot: int, launch: int) -> int:
 def reserve_step(counter: Counter, budget: int) -> int | None:
     """Claim the next global step (1-based) under the counter's lock; ``None`` at the budget."""
     with counter.get_lock():
-        if counter.value >= budget:
+        raw = counter.get_obj()  # ``counter.value`` would take the (non-reentrant) lock again
+        if raw.value >= budget:
             return None
-        counter.value += 1
-        return int(counter.value)
+        raw.value += 1
+        return int(raw.value)
 
 
 def copy_grads_to_shared(local: nn.Module, shared: nn.Module) -> None:
@@ -209,7 +212,7 @@ def a3c_update(
     value_loss.backward()
     apply_gradients(actor, shared.actor, shared.actor_opt, agent.max_grad_norm, handoff)
     apply_gradients(critic, shared.critic, shared.critic_opt, agent.max_grad_norm, handoff)
-    return UpdateStats(float(policy_loss), float(value_loss), float(entropy.mean()))
+    return UpdateStats(policy_loss.item(), value_loss.item(), entropy.detach().mean().item())
 
 
 @dataclass

@@ -98,7 +98,7 @@ class HighwayCruiseEnv(gym.Env[np.ndarray, np.ndarray]):
         x, y, heading = self.geometry.point_at(plan.ego.s, d)
         self.ego.reset(VehicleState(x, y, heading, plan.ego.speed))
         snap = self.bridge.reset(plan, x, y, heading)
-        self._t0 = snap.time - self.dt
+        self._t0 = snap.time  # the episode's time 0: sim_time_s = 0.1·k after k steps
         self._steps = 0
         self._prev_accel = (0.0, 0.0)
         obs, _, info = self._observe(snap, 0.0, 0.0)
@@ -148,7 +148,9 @@ class HighwayCruiseEnv(gym.Env[np.ndarray, np.ndarray]):
         obs = build_observation(self.geometry, state, proj, near)
         heading_error = wrap_angle(state.yaw - proj.road_heading)
         collision = snap.sumo_collision or self._overlaps(state, near, snap)
-        offroad = self._offroad(proj.d, heading_error)
+        lo, hi = lateral_extent(proj.d, heading_error, self.params.length, self.params.width)
+        edge_margin = min(lo + self.geometry.half_width, self.geometry.half_width - hi)
+        offroad = edge_margin < 0
         data = StepData(
             speed_kmh=state.v_x * 3.6,
             lateral_speed=state.v_y,
@@ -162,6 +164,7 @@ class HighwayCruiseEnv(gym.Env[np.ndarray, np.ndarray]):
             others_xy=near.xy,
             others_rel_speed=near.rel_speed,
             leader_gap_m=near.leader_gap_m,
+            edge_margin_m=edge_margin,
         )
         terms = self.reward_spec.evaluate(data)
         self._snapshot, self._near, self._proj = snap, near, proj
@@ -175,6 +178,7 @@ class HighwayCruiseEnv(gym.Env[np.ndarray, np.ndarray]):
             "ring_s": proj.s,
             "heading_error": heading_error,
             "leader_gap_m": near.leader_gap_m,
+            "edge_margin_m": edge_margin,
             "accel_x": a_x,
             "accel_y": a_y,
             "reward_tmp": terms.r_tmp,
@@ -206,10 +210,6 @@ class HighwayCruiseEnv(gym.Env[np.ndarray, np.ndarray]):
                 if overlap(ego, (cx, cy, car.heading, CAR_LENGTH_M, CAR_WIDTH_M)):
                     return True
         return False
-
-    def _offroad(self, d: float, heading_error: float) -> bool:
-        lo, hi = lateral_extent(d, heading_error, self.params.length, self.params.width)
-        return lo < -self.geometry.half_width or hi > self.geometry.half_width
 
     # ------------------------------------------------------------------ helpers
     @property

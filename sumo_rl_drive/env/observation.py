@@ -73,11 +73,11 @@ def surroundings(
         if dist2 <= CAR_RANGE_M * CAR_RANGE_M:
             rows.append((dist2, vid, c * cx + s * cy, -s * cx + c * cy, car.speed - ego.speed, car.lane))
     rows.sort()
-    rows = rows[:N_CARS]
-    gap = math.inf
+    gap = math.inf  # from every car in range, not only the N_CARS observed
     for _, _, x, _, _, lane in rows:
         if lane == ego_lane and x > 0:
             gap = min(gap, x - (ego_length + CAR_LENGTH_M) / 2)
+    rows = rows[:N_CARS]
     n = len(rows)
     xy = np.array([[r[2], r[3]] for r in rows], dtype=float).reshape(n, 2)
     rel = np.array([r[4] for r in rows], dtype=float)

@@ -46,6 +46,8 @@ class StepData:
     others_rel_speed: np.ndarray  # (n,) their speed minus the ego's [m/s]
     # bumper-to-bumper gap to the nearest car ahead in the ego's lane [m], inf if none
     leader_gap_m: float
+    # distance from the ego's footprint to the nearer road edge [m], < 0 once over it
+    edge_margin_m: float = math.inf
 
 
 @dataclass(frozen=True)
@@ -126,6 +128,12 @@ ITEMS: dict[str, Item] = {
             "bumper-to-bumper gap to the car ahead in lane (inf if none)",
             "m",
             lambda d: d.leader_gap_m,
+        ),
+        Item(
+            "edge_margin_m",
+            "ego footprint to the nearer road edge (< 0 once over it)",
+            "m",
+            lambda d: d.edge_margin_m,
         ),
         Item(
             "time_headway_s",

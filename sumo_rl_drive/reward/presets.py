@@ -66,8 +66,27 @@ CIRCUIT_PAPER: dict[str, Any] = {
 }
 """Circuit driving (no other cars, so no risk term): 250 km/h, near the centre line."""
 
+HIGHWAY_EDGE_MARGIN: dict[str, Any] = {
+    "gamma": 0.99,
+    "terms": [
+        *HIGHWAY_PAPER["terms"],
+        {
+            "item": "edge_margin_m",
+            "function": "lower_threshold",
+            "params": {"tau": 0.5, "alpha": 0.05},
+        },
+    ],
+}
+"""The highway preset plus a term that keeps the footprint 0.5 m from the road edges.
+
+Not in the paper. With the terminal rule ``r_tmp / (1 - γ)``, leaving the road (the
+footprint crossing an edge, p ≈ ±0.74) otherwise ends the episode with e1 ≈ 0.3, i.e. a
+terminal reward of ~30: a cheap way out. Here e5 = exp(-0.25/0.05) ≈ 0.007 at the edge.
+"""
+
 PRESETS: dict[str, dict[str, Any]] = {
     "highway-paper": HIGHWAY_PAPER,
     "circuit-paper": CIRCUIT_PAPER,
+    "highway-edge-margin": HIGHWAY_EDGE_MARGIN,
 }
 """Every preset by the name a scenario file uses (``reward: highway-paper``)."""

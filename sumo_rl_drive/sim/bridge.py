@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import math
 import tempfile
+import weakref
 from dataclasses import dataclass
 from pathlib import Path
 from types import TracebackType
@@ -30,6 +31,9 @@ from sumo_rl_drive.sim.road import RoadGeometry
 
 EGO_ID = "ego"
 CONTEXT_RANGE_M = 200.0
+
+#: The bridge whose simulation runs in this process (libsumo runs one per process).
+_active: weakref.ref[SumoBridge] | None = None
 
 
 @dataclass(frozen=True)
@@ -91,7 +95,12 @@ class SumoBridge:
         return self._sumo is not None
 
     def start(self, seed: int) -> None:
-        """Start SUMO (or reload it with a new seed if it runs)."""
+        """Start SUMO (or reload it with a new seed if it runs).
+
+        libsumo runs one simulation per process: if another bridge of this process runs
+        one, that bridge is closed first (its env must be reset before it steps again).
+        """
+        global _active
         import libsumo  # imported here: never at package import, never in a parent process
 
         if self._tmp is None:
@@ -109,11 +118,21 @@ class SumoBridge:
                 libsumo.load(args[1:])
             else:
                 if libsumo.isLoaded():
-                    raise SimulationError("a SUMO simulation already runs in this process (libsumo allows one)")
+                    if _active is None:
+                        raise SimulationError(
+                            "a SUMO simulation not started by sumo-rl-drive already runs in this "
+                            "process (libsumo allows one)"
+                        )
+                    owner = _active()
+                    if owner is not None:
+                        owner.close()
+                    else:  # its bridge was garbage-collected without close()
+                        libsumo.close()
                 libsumo.start(args)
         except libsumo.TraCIException as e:
             raise SimulationError(f"SUMO failed to start: {e}") from None
         self._sumo = libsumo
+        _active = weakref.ref(self)
         self._subscribed = False
         c = libsumo.constants
         self._vars = [c.VAR_POSITION, c.VAR_ANGLE, c.VAR_SPEED, c.VAR_LANE_INDEX]
@@ -139,12 +158,15 @@ class SumoBridge:
 
     def close(self) -> None:
         """Close SUMO; safe to call twice."""
+        global _active
         if self._sumo is not None:
             try:
                 self._sumo.close()
             except Exception:  # noqa: BLE001 - closing a dead simulation must not raise
                 pass
             self._sumo = None
+            if _active is not None and _active() is self:
+                _active = None
         if self._tmp is not None:
             self._tmp.cleanup()
             self._tmp = None

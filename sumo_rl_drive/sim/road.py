@@ -83,14 +83,23 @@ class RoadGeometry:
 
         if not Path(path).is_file():
             raise ConfigError(f"network file not found: {path}")
-        net = sumolib.net.readNet(str(path), withInternal=True)
+        try:
+            net = sumolib.net.readNet(str(path), withInternal=True)
+        except Exception as e:  # noqa: BLE001 - sumolib raises SAX, Value and Key errors
+            first = str(e).splitlines()[0] if str(e) else ""
+            why = f"{type(e).__name__}: {first}"
+            raise ConfigError(f"{path}: not a readable SUMO network ({why})") from None
         lefthand = bool(getattr(net, "_lefthand", False)) or _lefthand_attr(path)
         pieces: list[tuple[str, bool]] = []  # (edge or internal edge id, is_internal)
-        for eid in RING_EDGES:
+        for k, eid in enumerate(RING_EDGES):
             if not net.hasEdge(eid):
                 raise ConfigError(f"{path}: not a ring network (edge {eid!r} missing)")
             pieces.append((eid, False))
             edge = net.getEdge(eid)
+            nxt = RING_EDGES[(k + 1) % len(RING_EDGES)]
+            if not any(e.getID() == nxt for e in edge.getOutgoing()):
+                # SUMO itself crashes on the looping routes of such a net
+                raise ConfigError(f"{path}: not a closed ring (no connection {eid!r} -> {nxt!r})")
             conns = [c for out in edge.getOutgoing().values() for c in out]
             via = {c.getViaLaneID().rsplit("_", 1)[0] for c in conns if c.getViaLaneID()}
             pieces += [(v, True) for v in sorted(via)]
@@ -137,7 +146,7 @@ class RoadGeometry:
         i = int(np.argmin(px * px + py * py))
         cross = self.seg_dir[i, 0] * ry[i] - self.seg_dir[i, 1] * rx[i]
         dist = math.hypot(px[i], py[i])
-        s = (self.cum_s[i] + t[i] * self.seg_len[i]) % self.length
+        s = float((self.cum_s[i] + t[i] * self.seg_len[i]) % self.length)
         return Projection(s, math.copysign(dist, cross), float(self.seg_heading[i]))
 
     def point_at(self, s: float, d: float = 0.0) -> tuple[float, float, float]:

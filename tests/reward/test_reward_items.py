@@ -43,6 +43,10 @@ def item(name: str, data: StepData) -> float:
     return ITEMS[name].compute(data)
 
 
+def test_edge_margin_item_defaults_to_inf() -> None:
+    assert item("edge_margin_m", step()) == math.inf
+
+
 def test_stepdata_is_frozen_with_the_agreed_fields() -> None:
     names = [f.name for f in dataclasses.fields(StepData)]
     assert names == [
@@ -58,6 +62,7 @@ def test_stepdata_is_frozen_with_the_agreed_fields() -> None:
         "others_xy",
         "others_rel_speed",
         "leader_gap_m",
+        "edge_margin_m",
     ]
     with pytest.raises(dataclasses.FrozenInstanceError):
         step().speed_kmh = 1.0  # type: ignore[misc]

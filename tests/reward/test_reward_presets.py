@@ -20,7 +20,7 @@ def step(v: float, p: float, ax: float, ay: float) -> StepData:
 
 
 def test_names() -> None:
-    assert set(PRESETS) == {"highway-paper", "circuit-paper"}
+    assert set(PRESETS) == {"highway-paper", "circuit-paper", "highway-edge-margin"}
 
 
 def test_highway_terms_exactly_as_spec() -> None:
@@ -100,3 +100,14 @@ def test_circuit_e2_corrected_third_piece_is_continuous() -> None:
     assert e2(np.nextafter(10.0, -INF)) == 1.0
     assert e2(10.0 + math.sqrt(20.0)) == pytest.approx(math.exp(-1.0))
     assert e2(-30.0) == 1.0
+
+
+def test_edge_margin_preset_is_the_paper_preset_plus_an_edge_term() -> None:
+    paper = load_reward("highway-paper")
+    edge = load_reward("highway-edge-margin")
+    assert edge.terms[:-1] == paper.terms
+    last = edge.terms[-1]
+    assert (last.item, last.function) == ("edge_margin_m", "lower_threshold")
+    # exp(-(0 - 0.5)^2 / 0.05) = exp(-5) at the road edge; 1 with 0.5 m or more to spare
+    assert last.bind()(0.0) == pytest.approx(math.exp(-5.0))
+    assert last.bind()(0.6) == 1.0

@@ -1,0 +1,76 @@
+"""Throughput of the learner against the bare env, in one call (the CLI's ``bench``).
+
+Measures, each over ``steps_per_run`` global env steps:
+
+- the bare env in this process with random actions (resets included);
+- A3C through the real :func:`train` with 1 worker and with 2 workers, in temporary run
+  directories. Their steps/s run from the first to the last env step seen by the trainer,
+  so process start-up is excluded;
+- the ratios (learner overhead: 1 worker / bare; scaling: 2 workers / 1 worker, ideally 2
+  on two free cores) and each worker process's peak RSS.
+"""
+
+from __future__ import annotations
+
+import os
+import tempfile
+import time
+from pathlib import Path
+from typing import Any
+
+from sumo_rl_drive.a3c.config import AgentConfig
+from sumo_rl_drive.a3c.trainer import TrainConfig, TrainSummary, train
+from sumo_rl_drive.a3c.worker import EnvFactory
+
+
+def bare_env_steps_per_s(env_factory: EnvFactory, steps: int, seed: int) -> float:
+    """Env steps per second with uniformly random actions, single process [steps/s]."""
+    env = env_factory(seed)
+    try:
+        env.action_space.seed(seed)
+        env.reset(seed=seed)
+        t0 = time.perf_counter()
+        for _ in range(steps):
+            _, _, terminated, truncated, _ = env.step(env.action_space.sample())
+            if terminated or truncated:
+                env.reset()
+        elapsed = time.perf_counter() - t0
+    finally:
+        env.close()
+    return steps / elapsed if elapsed > 0 else float("inf")
+
+
+def bench_learner(
+    env_factory: EnvFactory, agent: AgentConfig, steps_per_run: int, seed: int = 0
+) -> dict[str, Any]:
+    """Bare env vs A3C with 1 and 2 workers; returns the figures (keys as named below).
+
+    Returns:
+        ``steps_per_run``, ``cpu_count``, ``bare_env_steps_per_s``,
+        ``a3c_1_worker_steps_per_s``, ``a3c_2_workers_steps_per_s``,
+        ``ratio_1_worker_to_bare``, ``ratio_2_workers_to_1_worker``,
+        ``peak_rss_mb_1_worker`` and ``peak_rss_mb_2_workers`` (lists, one per worker
+        process [MiB]).
+    """
+    if steps_per_run < 1:
+        raise ValueError(f"steps_per_run must be >= 1, got {steps_per_run}")
+    bare = bare_env_steps_per_s(env_factory, steps_per_run, seed)
+    runs: dict[int, TrainSummary] = {}
+    with tempfile.TemporaryDirectory(prefix="a3c-bench-") as tmp:
+        for workers in (1, 2):
+            config = TrainConfig(env_factory=env_factory, agent=agent, steps=steps_per_run,
+                                 out_dir=Path(tmp) / f"workers-{workers}", workers=workers,
+                                 seed=seed)
+            runs[workers] = train(config)
+    one, two = runs[1].steps_per_s, runs[2].steps_per_s
+    return {
+        "steps_per_run": steps_per_run,
+        "cpu_count": os.cpu_count(),
+        "bare_env_steps_per_s": bare,
+        "a3c_1_worker_steps_per_s": one,
+        "a3c_2_workers_steps_per_s": two,
+        "ratio_1_worker_to_bare": one / bare if bare > 0 else float("nan"),
+        "ratio_2_workers_to_1_worker": two / one if one > 0 else float("nan"),
+        "peak_rss_mb_1_worker": list(runs[1].worker_peak_rss_mb),
+        "peak_rss_mb_2_workers": list(runs[2].worker_peak_rss_mb),
+    }

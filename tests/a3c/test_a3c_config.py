@@ -1,0 +1,85 @@
+"""AgentConfig defaults (paper Table 2), the shipped YAML, and one-line ConfigErrors."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import pydantic
+import pytest
+
+from sumo_rl_drive.a3c.config import AgentConfig, load_agent
+from sumo_rl_drive.errors import ConfigError
+
+PAPER_YAML = Path(__file__).resolve().parents[2] / "agents" / "a3c-paper.yaml"
+
+
+def test_defaults_are_the_papers_table_2() -> None:
+    agent = AgentConfig()
+    assert agent.hidden_sizes == (500, 500)
+    assert agent.variance_offset == 0.04
+    assert agent.gamma == 0.99
+    assert agent.t_max == 40
+    assert agent.lr_actor == 1e-4
+    assert agent.lr_critic == 5e-5
+
+
+def test_shipped_paper_file_loads_to_the_defaults() -> None:
+    assert load_agent(PAPER_YAML) == AgentConfig()
+
+
+def test_every_field_is_documented_and_in_the_shipped_file() -> None:
+    text = PAPER_YAML.read_text()
+    for name, info in AgentConfig.model_fields.items():
+        assert info.description, name
+        assert f"\n{name}:" in text, name
+
+
+def test_partial_file_keeps_defaults_and_null_grad_norm(tmp_path: Path) -> None:
+    path = tmp_path / "a.yaml"
+    path.write_text("hidden_sizes: [16, 8]\nmax_grad_norm: null\n")
+    agent = load_agent(path)
+    assert agent.hidden_sizes == (16, 8)
+    assert agent.max_grad_norm is None
+    assert agent.t_max == 40
+
+
+def test_config_is_frozen() -> None:
+    with pytest.raises(pydantic.ValidationError):
+        AgentConfig().gamma = 0.5  # type: ignore[misc]
+
+
+@pytest.mark.parametrize(
+    ("text", "field", "allowed"),
+    [
+        ("gamma: 1.5\n", "gamma", "less than 1"),
+        ("t_max: 0\n", "t_max", "greater than or equal to 1"),
+        ("lr_actor: fast\n", "lr_actor", "valid number"),
+        ("hidden_sizes: [500, -1]\n", "hidden_sizes.1", "greater than 0"),
+        ("learning_rate: 0.1\n", "learning_rate", "allowed: hidden_sizes"),
+    ],
+)
+def test_bad_field_names_file_field_and_what_is_allowed(
+    tmp_path: Path, text: str, field: str, allowed: str
+) -> None:
+    path = tmp_path / "agent.yaml"
+    path.write_text(text)
+    with pytest.raises(ConfigError) as info:
+        load_agent(path)
+    message = str(info.value)
+    assert "\n" not in message
+    assert str(path) in message
+    assert f"'{field}'" in message
+    assert allowed in message
+
+
+@pytest.mark.parametrize("text", ["- 1\n- 2\n", "gamma: [0.9\n"])
+def test_not_a_mapping_or_not_yaml(tmp_path: Path, text: str) -> None:
+    path = tmp_path / "agent.yaml"
+    path.write_text(text)
+    with pytest.raises(ConfigError, match="agent.yaml"):
+        load_agent(path)
+
+
+def test_missing_file(tmp_path: Path) -> None:
+    with pytest.raises(ConfigError, match="cannot read"):
+        load_agent(tmp_path / "nope.yaml")

@@ -1,0 +1,103 @@
+"""SharedRMSprop equals torch.optim.RMSprop and keeps its statistics in shared memory."""
+
+from __future__ import annotations
+
+import pytest
+import torch
+import torch.multiprocessing as mp
+
+from sumo_rl_drive.a3c.shared_rmsprop import SharedRMSprop
+
+LR, ALPHA, EPS = 1e-2, 0.99, 0.1
+
+
+def _params(seed: int) -> list[torch.nn.Parameter]:
+    g = torch.Generator().manual_seed(seed)
+    return [torch.nn.Parameter(torch.randn(4, 3, generator=g)),
+            torch.nn.Parameter(torch.randn(3, generator=g))]
+
+
+def _grads(seed: int, steps: int) -> list[list[torch.Tensor]]:
+    g = torch.Generator().manual_seed(seed)
+    return [[torch.randn(4, 3, generator=g) * 3, torch.randn(3, generator=g)]
+            for _ in range(steps)]
+
+
+@pytest.mark.parametrize("steps", [1, 5])
+def test_matches_torch_rmsprop(steps: int) -> None:
+    ours, ref = _params(0), _params(0)
+    opt = SharedRMSprop(ours, lr=LR, alpha=ALPHA, eps=EPS).share_memory()
+    ref_opt = torch.optim.RMSprop(ref, lr=LR, alpha=ALPHA, eps=EPS, foreach=False)
+    for grads in _grads(1, steps):
+        for p, q, g in zip(ours, ref, grads, strict=True):
+            p.grad, q.grad = g.clone(), g.clone()
+        opt.step()
+        ref_opt.step()
+    for p, q in zip(ours, ref, strict=True):
+        torch.testing.assert_close(p.detach(), q.detach(), rtol=1e-6, atol=1e-7)
+        torch.testing.assert_close(opt.state[p]["square_avg"], ref_opt.state[q]["square_avg"])
+        assert float(opt.state[p]["step"]) == float(ref_opt.state[q]["step"]) == steps
+    assert not torch.equal(ours[0].detach(), _params(0)[0].detach())  # it did move
+
+
+def test_state_exists_before_any_step_and_is_shared() -> None:
+    params = _params(0)
+    opt = SharedRMSprop(params, lr=LR).share_memory()
+    for p in params:
+        state = opt.state[p]
+        assert isinstance(state["step"], torch.Tensor)
+        assert state["square_avg"].is_shared() and state["step"].is_shared()
+        assert state["square_avg"].shape == p.shape
+
+
+def test_load_state_dict_copies_into_the_shared_tensors() -> None:
+    src_params = _params(0)
+    src = SharedRMSprop(src_params, lr=LR)
+    for p, g in zip(src_params, _grads(2, 1)[0], strict=True):
+        p.grad = g
+    src.step()
+    dst_params = _params(0)
+    dst = SharedRMSprop(dst_params, lr=0.5).share_memory()
+    before = [dst.state[p]["square_avg"] for p in dst_params]
+    dst.load_state_dict(src.state_dict())
+    for p, q, tensor in zip(dst_params, src_params, before, strict=True):
+        assert dst.state[p]["square_avg"] is tensor and tensor.is_shared()
+        torch.testing.assert_close(tensor, src.state[q]["square_avg"])
+    assert dst.param_groups[0]["lr"] == 0.5  # hyperparameters stay this optimizer's
+    with pytest.raises(ValueError, match="parameters saved"):
+        SharedRMSprop(dst_params[:1], lr=LR).load_state_dict(src.state_dict())
+
+
+def test_rejects_bad_hyperparameters() -> None:
+    with pytest.raises(ValueError):
+        SharedRMSprop(_params(0), lr=0.0)
+
+
+def _child_step(params: list[torch.nn.Parameter], opt: SharedRMSprop,
+                grads: list[torch.Tensor]) -> None:
+    for p, g in zip(params, grads, strict=True):
+        p.grad = g
+    opt.step()
+
+
+@pytest.mark.slow
+def test_a_step_in_a_spawned_process_updates_parent_params_and_state() -> None:
+    params = _params(0)
+    for p in params:
+        p.share_memory_()
+    opt = SharedRMSprop(params, lr=LR, alpha=ALPHA, eps=EPS).share_memory()
+    grads = _grads(3, 1)[0]
+    ctx = mp.get_context("spawn")
+    proc = ctx.Process(target=_child_step, args=(params, opt, grads))
+    proc.start()
+    proc.join(60)
+    assert proc.exitcode == 0
+    ref = _params(0)
+    ref_opt = torch.optim.RMSprop(ref, lr=LR, alpha=ALPHA, eps=EPS, foreach=False)
+    for q, g in zip(ref, grads, strict=True):
+        q.grad = g.clone()
+    ref_opt.step()
+    for p, q in zip(params, ref, strict=True):
+        torch.testing.assert_close(p.detach(), q.detach())
+        torch.testing.assert_close(opt.state[p]["square_avg"], ref_opt.state[q]["square_avg"])
+        assert float(opt.state[p]["step"]) == 1.0

@@ -1,0 +1,451 @@
+"""HighwayCruise-v0 on a real SUMO: the Gymnasium contract, determinism, and the episode
+ends (collision, leaving the road, time limit).
+
+libsumo runs one simulation per process: every test closes its env (the ``make`` fixture
+closes the previous one before it makes the next); rollouts of a second instance run in a
+subprocess.
+"""
+
+from __future__ import annotations
+
+import copy
+import json
+import math
+import os
+import pickle
+import subprocess
+import sys
+import textwrap
+import warnings
+from pathlib import Path
+from typing import Any
+
+import gymnasium
+import numpy as np
+import pytest
+from conftest import LEFT_NET, ROOT
+
+from sumo_rl_drive import ENV_ID
+from sumo_rl_drive.env.highway import HighwayCruiseEnv
+from sumo_rl_drive.scenario import Scenario, load_scenario, scenario_from_dict
+
+pytestmark = pytest.mark.sumo
+
+HERE = Path(__file__).resolve().parent
+INFO_KEYS = (
+    "speed_kmh",
+    "lane_offset",
+    "lane_index",
+    "collision",
+    "offroad",
+    "sim_time_s",
+    "items",
+    "evaluation",
+)
+
+
+@pytest.fixture
+def make():
+    """``make(scenario, **kwargs)``: a fresh env; the previous one is closed first."""
+    envs: list[gymnasium.Env] = []
+
+    def _make(scenario: Any = None, **kwargs: Any) -> gymnasium.Env:
+        for e in envs:
+            e.close()
+        scenario = str(ROOT / "routes" / "highway.yaml") if scenario is None else scenario
+        env = gymnasium.make(ENV_ID, scenario=scenario, **kwargs)
+        envs.append(env)
+        return env
+
+    yield _make
+    for e in envs:
+        e.close()
+
+
+def fixed_start(
+    *,
+    lane: str = "traveling",
+    position_m: float = 60.0,
+    speed_kmh: float = 100.0,
+    traveling: float = 0.0,
+    passing: float = 0.0,
+    length_s: float = 200.0,
+) -> Scenario:
+    """A scenario with the ego's start fixed (the south straight runs from s = 0 to 256 m)
+    and a fixed density per lane [cars/km]."""
+    raw = {
+        "name": "fixed",
+        "network": {"file": str(LEFT_NET), "driving_side": "left"},
+        "traffic": {
+            "traveling": {"speed_kmh": 90, "density_per_km": traveling},
+            "passing": {"speed_kmh": 130, "density_per_km": passing},
+        },
+        "ego": {"start": {"lane": lane, "position_m": position_m, "speed_kmh": speed_kmh}},
+        "episode": {"length_s": length_s, "step_length_s": 0.1},
+        "reward": "highway-paper",
+    }
+    return scenario_from_dict(raw, source=ROOT / "routes" / "test-fixed.yaml")
+
+
+def rollout(scenario: str, seed: int, n: int = 200, reset_every: int = 70) -> list[Any]:
+    """Observations, rewards, flags and infos of ``n`` steps of fixed random actions,
+    resetting (without a seed) at every episode end and every ``reset_every`` steps."""
+    actions = np.random.default_rng(7).uniform(-1, 1, size=(n, 2)) * np.array([1.0, 0.15])
+    env = gymnasium.make(ENV_ID, scenario=scenario)
+    try:
+        obs, info = env.reset(seed=seed)
+        out: list[Any] = [("reset", obs.tolist(), info)]
+        for k in range(n):
+            obs, r, term, trunc, info = env.step(actions[k].astype(np.float32))
+            out.append(("step", obs.tolist(), r, term, trunc, info))
+            if term or trunc or (k + 1) % reset_every == 0:
+                obs, info = env.reset()
+                out.append(("reset", obs.tolist(), info))
+    finally:
+        env.close()
+    return out
+
+
+def lane_keeping(env: HighwayCruiseEnv, lane: int = 0) -> np.ndarray:
+    """A P-controller on the offset from a lane centre and the heading error."""
+    g, st = env.geometry, env.ego.state
+    p = g.project(st.x, st.y)
+    err = p.d - g.lane_centre_d(lane)
+    heading_err = (st.yaw - p.road_heading + math.pi) % (2 * math.pi) - math.pi
+    a_y = st.speed**2 * g.curvature(p.s + 5.0) - 0.8 * err - 2.0 * st.speed * heading_err
+    return np.clip(np.array([0.0, a_y]) / env.action_scale, -1, 1).astype(np.float32)
+
+
+# ---------------------------------------------------------------------------- making
+
+
+def test_make_with_a_path_and_with_a_scenario(make, monkeypatch):
+    monkeypatch.chdir(ROOT)
+    env = make("routes/highway.yaml")
+    assert isinstance(env.unwrapped, HighwayCruiseEnv)
+    assert env.action_space.shape == (2,) and env.observation_space.shape == (54,)
+    obs, info = env.reset(seed=0)
+    assert env.observation_space.contains(obs)
+    sc = load_scenario(ROOT / "routes" / "highway-sparse.yaml")
+    env = make(sc)
+    assert env.unwrapped.scenario is sc
+    obs, info = env.reset(seed=0)
+    assert env.observation_space.contains(obs)
+    assert info["sim_time_s"] == 0.0
+
+
+def test_check_env_passes_without_warnings(make):
+    from gymnasium.utils.env_checker import check_env
+
+    env = make()
+    try:
+        from sumo_rl_drive.env.render import draw_frame  # noqa: F401
+
+        kwargs: dict[str, Any] = {}
+    except ImportError:
+        kwargs = {"skip_render_check": True}  # render.py not written yet
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        check_env(env.unwrapped, **kwargs)
+    assert [str(w.message) for w in caught] == []
+
+
+def test_info_contents(make):
+    env = make()
+    obs, info = env.reset(seed=1)
+    assert info["sim_time_s"] == 0.0
+    for k in range(1, 31):
+        obs, reward, term, trunc, info = env.step(lane_keeping(env.unwrapped))
+        assert not (term or trunc)
+        assert set(INFO_KEYS) <= set(info)
+        assert info["sim_time_s"] == pytest.approx(0.1 * k)
+        assert info["lane_index"] in (0, 1) and info["collision"] is False
+        assert info["offroad"] is False
+        assert -1.0 <= info["lane_offset"] <= 1.0
+        assert info["evaluation"] and all(0.0 <= e <= 1.0 for e in info["evaluation"].values())
+        assert reward == pytest.approx(math.prod(info["evaluation"].values()))
+        assert info["items"]["speed_kmh"] == pytest.approx(info["speed_kmh"])
+        assert json.dumps(info)  # plain Python values only (CSV writers, subprocesses)
+    assert info["lane_index"] == 0 and info["lane_offset"] == pytest.approx(-0.5, abs=0.1)
+
+
+# ---------------------------------------------------------------------------- determinism
+
+
+def test_same_seed_same_rollout_in_one_process():
+    scenario = str(ROOT / "routes" / "highway.yaml")
+    first = rollout(scenario, seed=5)
+    second = rollout(scenario, seed=5)
+    assert sum(1 for e in first if e[0] == "reset") >= 3  # several resets on the way
+    assert first == second
+    other = rollout(scenario, seed=6, n=20)
+    assert other[0] != first[0]  # another seed: another episode
+
+
+def test_reseeding_a_running_env_repeats_the_rollout(make):
+    """reset(seed=s) after other episodes gives the same episode as a fresh env."""
+    env = make()
+    obs_a, info_a = env.reset(seed=11)
+    steps_a = [env.step(np.array([0.3, 0.0], np.float32)) for _ in range(30)]
+    env.reset()
+    env.step(np.array([1.0, 0.0], np.float32))
+    obs_b, info_b = env.reset(seed=11)
+    steps_b = [env.step(np.array([0.3, 0.0], np.float32)) for _ in range(30)]
+    np.testing.assert_array_equal(obs_a, obs_b)
+    assert info_a == info_b
+    for a, b in zip(steps_a, steps_b, strict=True):
+        np.testing.assert_array_equal(a[0], b[0])
+        assert a[1:] == b[1:]
+
+
+def test_same_seed_same_rollout_in_another_process(tmp_path):
+    scenario = str(ROOT / "routes" / "highway.yaml")
+    code = textwrap.dedent(
+        f"""
+        import pickle, sys
+        sys.path[:0] = [{str(HERE)!r}, {str(HERE.parent)!r}]
+        from test_highway_env import rollout
+        sys.stdout.buffer.write(pickle.dumps(rollout({scenario!r}, seed=5, n=120)))
+        """
+    )
+    proc = subprocess.run(
+        [sys.executable, "-c", code],
+        capture_output=True,
+        timeout=120,
+        cwd=ROOT,
+        env={**os.environ, "TMPDIR": str(tmp_path)},
+    )
+    assert proc.returncode == 0, proc.stderr.decode()
+    theirs = pickle.loads(proc.stdout)
+    ours = rollout(scenario, seed=5, n=120)
+    assert ours == theirs
+
+
+# ---------------------------------------------------------------------------- episode ends
+
+
+def test_collision_with_a_slower_car_ahead(make):
+    """Traveling lane at 30 cars/km (spacing 1770/53 = 33.4 m): the 90 km/h car ahead of
+    the ego's centre is placed 16.7 m away, a bumper gap of 11.8 m, and has moved on
+    2.5 m in the SUMO step of the reset. At 130 km/h and full throttle the ego closes
+    11 m/s and hits it within about 1.3 s."""
+    env = make(fixed_start(speed_kmh=130.0, traveling=30.0))
+    obs, info = env.reset(seed=0)
+    spacing = env.unwrapped.geometry.length / 53
+    assert info["leader_gap_m"] == pytest.approx(spacing / 2 - 4.9 + 2.5, abs=0.1)
+    gamma = env.unwrapped.reward_spec.gamma
+    for _ in range(40):
+        obs, reward, term, trunc, info = env.step(np.array([1.0, 0.0], np.float32))
+        if term:
+            break
+    assert term and not trunc, info
+    assert info["collision"] is True and info["offroad"] is False
+    assert 6 <= env.unwrapped.episode_steps <= 20  # 14.3 m at >= 11 m/s closing speed
+    assert reward == pytest.approx(info["reward_tmp"] / (1 - gamma))
+    assert reward != pytest.approx(info["reward_tmp"])  # the terminal rule applied
+    assert info["reward_tmp"] == pytest.approx(math.prod(info["evaluation"].values()))
+
+
+def test_leaving_the_road(make):
+    """Full lateral action to the left on the south straight: the traveling lane is the
+    left one, so the left edge is 1.75 - 0.9 = 0.85 m from the ego's side."""
+    env = make(fixed_start())
+    env.reset(seed=0)
+    offsets = []
+    while len(offsets) < 50:
+        obs, reward, term, trunc, info = env.step(np.array([0.0, 1.0], np.float32))
+        offsets.append(info["lane_offset"])
+        if term:
+            break
+    assert term and not trunc
+    assert info["offroad"] is True and info["collision"] is False
+    assert len(offsets) < 30
+    assert offsets[-1] < -0.5
+    assert all(b <= a + 1e-9 for a, b in zip(offsets, offsets[1:], strict=False))
+    assert reward == pytest.approx(info["reward_tmp"] / (1 - env.unwrapped.reward_spec.gamma))
+
+
+def test_truncation_at_the_episode_length(make):
+    """2 s (20 steps) straight ahead on the south straight, no traffic: truncated, not
+    terminated, on the 20th step, with 2.0 s of simulated time."""
+    env = make(fixed_start(length_s=2.0))
+    assert env.unwrapped.max_steps == 20
+    env.reset(seed=0)
+    for k in range(1, 21):
+        obs, reward, term, trunc, info = env.step(np.zeros(2, np.float32))
+        assert not term
+        assert trunc is (k == 20)
+    assert info["sim_time_s"] == pytest.approx(2.0)
+    assert reward == pytest.approx(info["reward_tmp"])  # no terminal rule on truncation
+
+
+def test_truncation_after_a_long_lane_keeping_run(make):
+    """Around the curves for 60 s with the P-controller; traffic present."""
+    sc = fixed_start(length_s=60.0, speed_kmh=90.0, traveling=8.0, passing=4.0)
+    env = make(sc)
+    obs, info = env.reset(seed=0)
+    g, s, travelled = env.unwrapped.geometry, info["ring_s"], 0.0
+    for _ in range(600):
+        obs, reward, term, trunc, info = env.step(lane_keeping(env.unwrapped))
+        assert not term, info
+        assert abs(info["lane_offset"] + 0.5) < 0.25  # kept in the traveling lane
+        travelled += g.ring_delta(s, info["ring_s"])
+        s = info["ring_s"]
+        if trunc:
+            break
+    assert trunc and env.unwrapped.episode_steps == 600
+    assert info["sim_time_s"] == pytest.approx(60.0)
+    assert travelled > 60.0 + 256.0 + 628.0  # past the east curve, at >= 80 km/h
+
+
+# ---------------------------------------------------------------------------- actions
+
+
+@pytest.mark.parametrize("bad", [[math.nan, 0.0], [0.0, math.inf], [-math.inf, 1.0]])
+def test_non_finite_action_is_a_value_error(make, bad):
+    env = make(fixed_start())
+    env.reset(seed=0)
+    with pytest.raises(ValueError, match="finite"):
+        env.unwrapped.step(np.array(bad))
+
+
+def test_wrong_action_shape_is_a_value_error(make):
+    env = make(fixed_start())
+    env.reset(seed=0)
+    with pytest.raises(ValueError, match="shape"):
+        env.unwrapped.step(np.zeros(3))
+
+
+def test_out_of_range_action_is_clipped(make):
+    env = make(fixed_start(traveling=10.0, passing=5.0)).unwrapped
+    results = []
+    for action in ([5.0, -3.0], [1.0, -1.0]):
+        env.reset(seed=3)
+        results.append([env.step(np.array(action)) for _ in range(5)])
+    for (o1, r1, te1, tr1, i1), (o2, r2, te2, tr2, i2) in zip(*results, strict=True):
+        np.testing.assert_array_equal(o1, o2)
+        assert (r1, te1, tr1, i1) == (r2, te2, tr2, i2)
+    assert results[0][-1][4]["accel_x"] == pytest.approx(env.action_scale[0])
+
+
+# ---------------------------------------------------------------------------- render, close
+
+
+def test_rgb_array_render(make):
+    try:
+        from sumo_rl_drive.env.render import draw_frame  # noqa: F401
+    except ImportError:
+        pytest.skip("sumo_rl_drive.env.render.draw_frame does not exist yet")
+    env = make(render_mode="rgb_array")
+    env.reset(seed=0)
+    env.step(np.zeros(2, np.float32))
+    frame = env.render()
+    assert isinstance(frame, np.ndarray) and frame.dtype == np.uint8
+    assert frame.ndim == 3 and frame.shape[2] == 3 and frame.shape[0] > 0 and frame.shape[1] > 0
+    assert frame.std() > 0  # not a blank image
+    env = make()
+    env.reset(seed=0)
+    assert env.render() is None
+
+
+def test_bad_render_mode(tmp_path):
+    with pytest.raises(ValueError, match="render_mode"):
+        HighwayCruiseEnv(ROOT / "routes" / "highway.yaml", render_mode="human")
+
+
+def test_close_twice_and_step_after_close(make):
+    env = make()
+    env.reset(seed=0)
+    env.close()
+    env.close()
+    with pytest.raises(RuntimeError, match="reset"):
+        env.unwrapped.step(np.zeros(2, np.float32))
+    obs, info = env.reset(seed=0)  # a closed env can start again
+    assert info["sim_time_s"] == 0.0
+    env.close()
+    never_reset = gymnasium.make(ENV_ID, scenario=str(ROOT / "routes" / "highway.yaml"))
+    never_reset.close()
+    never_reset.close()
+
+
+def test_a_second_env_in_the_process_takes_over_sumo():
+    """libsumo runs one simulation per process: the env that resets last owns it; the
+    other must reset (which takes SUMO back) before it steps again."""
+    scenario = str(ROOT / "routes" / "highway.yaml")
+    first = gymnasium.make(ENV_ID, scenario=scenario)
+    second = gymnasium.make(ENV_ID, scenario=scenario)
+    try:
+        first.reset(seed=0)
+        second.reset(seed=0)
+        second.step(np.zeros(2, np.float32))
+        with pytest.raises(RuntimeError, match="reset"):
+            first.unwrapped.step(np.zeros(2, np.float32))
+        obs, info = first.reset(seed=0)
+        assert info["sim_time_s"] == 0.0
+        first.step(np.zeros(2, np.float32))
+        assert not second.unwrapped.bridge.running
+    finally:
+        first.close()
+        second.close()
+
+
+# ---------------------------------------------------------------------------- bad networks
+
+
+CORRUPT_CHECK = """
+import json, sys
+from pathlib import Path
+from sumo_rl_drive.env.highway import HighwayCruiseEnv
+from sumo_rl_drive.errors import SumoRlDriveError
+from sumo_rl_drive.scenario import scenario_from_dict
+results = {}
+for net in sys.argv[2:]:
+    raw = json.loads(sys.argv[1])
+    raw["network"]["file"] = net
+    try:
+        env = HighwayCruiseEnv(scenario_from_dict(raw, source=Path(net).with_suffix(".yaml")))
+        env.reset(seed=0)
+        env.step([0.0, 0.0])
+        env.close()
+        results[net] = ["ok", ""]
+    except SumoRlDriveError as e:
+        results[net] = [type(e).__name__, str(e)]
+print(json.dumps(results))
+"""
+
+
+def test_corrupt_network_files_give_clear_errors(tmp_path, highway_dict):
+    """Each corrupt net gives a ConfigError/SimulationError naming the file; never a hang
+    or a crash (SUMO itself segfaults on a ring whose connections are missing)."""
+    import re
+
+    text = LEFT_NET.read_text(encoding="utf-8")
+    nets = {
+        "truncated": text[: len(text) // 2],
+        "garbage": "\x00\x01 this is not a network at all",
+        "bad-number": text.replace('speed="55.56"', 'speed="fast"', 1),
+        "no-connections": re.sub(r"<connection [^>]*/>", "", text),
+        "no-edges": '<net version="1.20" lefthand="true"></net>\n',
+    }
+    paths = []
+    for name, content in nets.items():
+        path = tmp_path / f"{name}.net.xml"
+        path.write_text(content, encoding="utf-8")
+        paths.append(str(path))
+    raw = copy.deepcopy(highway_dict)
+    proc = subprocess.run(
+        [sys.executable, "-c", CORRUPT_CHECK, json.dumps(raw), *paths],
+        capture_output=True,
+        text=True,
+        timeout=120,
+        cwd=tmp_path,
+        env={**os.environ, "TMPDIR": str(tmp_path)},
+    )
+    assert proc.returncode == 0, proc.stderr
+    results = json.loads(proc.stdout)
+    for path in paths:
+        kind, msg = results[path]
+        assert kind in ("ConfigError", "SimulationError"), (path, kind, msg)
+        assert Path(path).name in msg and "\n" not in msg, msg
+    assert "closed ring" in results[str(tmp_path / "no-connections.net.xml")][1]
+    assert "not a SUMO network" in results[str(tmp_path / "garbage.net.xml")][1]

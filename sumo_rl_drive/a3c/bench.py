@@ -58,9 +58,14 @@ def bench_learner(
     runs: dict[int, TrainSummary] = {}
     with tempfile.TemporaryDirectory(prefix="a3c-bench-") as tmp:
         for workers in (1, 2):
-            config = TrainConfig(env_factory=env_factory, agent=agent, steps=steps_per_run,
-                                 out_dir=Path(tmp) / f"workers-{workers}", workers=workers,
-                                 seed=seed)
+            config = TrainConfig(
+                env_factory=env_factory,
+                agent=agent,
+                steps=steps_per_run,
+                out_dir=Path(tmp) / f"workers-{workers}",
+                workers=workers,
+                seed=seed,
+            )
             runs[workers] = train(config)
     one, two = runs[1].steps_per_s, runs[2].steps_per_s
     return {

@@ -65,6 +65,7 @@ from sumo_rl_drive.report.csv_log import (
 
 CONFIG_NAME = "config.yaml"
 _POLL_S = 0.05  # supervision period [s]
+_FINITE_CHECK_S = 1.0  # period of the NaN/inf check of the shared model [s]
 
 
 @dataclass(frozen=True)
@@ -141,6 +142,7 @@ def train(config: TrainConfig) -> TrainSummary:
         CheckpointError: ``resume`` and the checkpoint is missing, corrupt or mismatched.
         TrainingError: non-finite shared weights, or workers keep dying.
     """
+    torch.set_num_threads(1)  # the trainer only supervises; idle threads would spin
     obs_size, action_size = _env_sizes(config.env_factory, config.seed)
     ckpt = _checkpoint_to_resume(config, obs_size, action_size)
     shared = _build_shared(config.agent, obs_size, action_size, config.seed)
@@ -231,6 +233,8 @@ def _write_run_config(
     """``config.yaml``: the caller's resolved config plus agent, run settings and versions."""
     factory = config.env_factory
     func = getattr(factory, "func", factory)  # functools.partial -> the wrapped function
+    versions = config.resolved_config.get("versions")
+    caller_versions = _plain(versions) if isinstance(versions, Mapping) else {}
     doc = {
         **_plain(dict(config.resolved_config)),
         "agent": config.agent.model_dump(mode="json"),
@@ -254,6 +258,7 @@ def _write_run_config(
             "torch": torch.__version__,
             "numpy": np.__version__,
             "gymnasium": gymnasium.__version__,
+            **caller_versions,
         },
     }
     path = config.out_dir / CONFIG_NAME
@@ -325,6 +330,7 @@ class _Session:
         self.first_step_t: float | None = None
         self.last_step_t = self.t0
         self.seen_step = start.global_step
+        self.last_finite_check = 0.0  # perf_counter time of the last NaN check [s]
 
     @staticmethod
     def _next_multiple(step: int, every: int) -> int:
@@ -374,7 +380,9 @@ class _Session:
         if gstep > self.seen_step:
             self.first_step_t = self.first_step_t or now
             self.last_step_t, self.seen_step = now, gstep
-        self._check_finite(gstep)
+        if now - self.last_finite_check >= _FINITE_CHECK_S:
+            self._check_finite(gstep)
+            self.last_finite_check = now
         if self.report.maybe_report(gstep) and self.report.last_row is not None:
             row = self.report.last_row
             bar.set_postfix(

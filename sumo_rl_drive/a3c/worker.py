@@ -11,6 +11,7 @@ trainer is the only process that writes files.
 from __future__ import annotations
 
 import dataclasses
+import os
 import signal
 import sys
 import time
@@ -318,7 +319,8 @@ def _train_loop(
             )
         episode = _Episode()
         budget_left = True
-        while budget_left and not stop.value:
+        trainer_pid = os.getppid()  # if the trainer dies (kill -9), we are re-parented: stop
+        while budget_left and not stop.value and os.getppid() == trainer_pid:
             sync_local(actor, shared.actor)
             sync_local(critic, shared.critic)
             obs_list: list[torch.Tensor] = []

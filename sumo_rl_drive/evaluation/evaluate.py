@@ -66,7 +66,8 @@ def evaluate(
     act = make_actor(policy, checkpoint, seed)
     env = HighwayCruiseEnv(sc, ego_driver="sumo" if policy == "sumo" else "policy")
     out_dir.mkdir(parents=True, exist_ok=True)
-    for name in ("evaluation.csv", "trajectory.csv", "summary.csv"):
+    stale = ("evaluation.csv", "trajectory.csv", "summary.csv", "passing_track.png", "overtake_frames.png")
+    for name in stale:
         (out_dir / name).unlink(missing_ok=True)  # a new evaluation replaces the old one
     rows = []
     try:
@@ -74,6 +75,8 @@ def evaluate(
             out_dir / "trajectory.csv", TRAJECTORY_COLUMNS
         ) as traj_log:
             for k in range(episodes):
+                if policy == "random":  # episode k's actions depend only on seed + k
+                    act = make_actor(policy, None, seed + k)
                 ego, cars = _run_episode(env, act, seed + k, k, traj_log)
                 row = {"policy": policy, "episode": k, "seed": seed + k}
                 row.update(episode_metrics(ego, cars, env.dt, env.geometry.length))

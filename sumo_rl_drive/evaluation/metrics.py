@@ -38,14 +38,15 @@ def lane_change_starts(ego: pd.DataFrame) -> list[int]:
     """Row positions where a change from the traveling to the passing lane starts.
 
     The start is the last step before the lane crossing at which the ego was still at
-    the traveling lane's centre (|p + 0.5| ≤ ``CENTRE_BAND_P``).
+    the traveling lane's centre (|p + 0.5| ≤ ``CENTRE_BAND_P``); if it never was since
+    it last entered the traveling lane, the first step of that stay.
     """
     lanes = ego["lane"].to_numpy()
     p = ego["lane_offset"].to_numpy()
     starts = []
     for i in np.flatnonzero((lanes[1:] == 1) & (lanes[:-1] == 0)) + 1:
         j = i - 1
-        while j > 0 and abs(p[j] + 0.5) > CENTRE_BAND_P and lanes[j] == 0:
+        while j > 0 and abs(p[j] + 0.5) > CENTRE_BAND_P and lanes[j - 1] == 0:
             j -= 1
         starts.append(int(j))
     return starts
@@ -71,7 +72,8 @@ def episode_metrics(ego: pd.DataFrame, cars: pd.DataFrame, dt: float, ring_lengt
     """The metrics of :data:`METRIC_COLUMNS` for one episode."""
     n = len(ego)
     sim_time = n * dt
-    collisions = int(ego["collision"].sum())
+    hit = ego["collision"].to_numpy(dtype=bool)
+    collisions = int(np.sum(hit[1:] & ~hit[:-1]) + hit[:1].sum())  # contiguous runs
     lanes = ego["lane"].to_numpy()
     starts = lane_change_starts(ego)
     gaps = [ego["leader_gap_m"].iloc[i] for i in starts]

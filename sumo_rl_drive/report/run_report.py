@@ -15,13 +15,15 @@ def write_report(run_dir: Path) -> list[Path]:
     if not run_dir.is_dir():
         raise ConfigError(f"{run_dir}: no such folder")
     written: list[Path] = []
-    if (run_dir / "progress.csv").exists() or (run_dir / "episodes.csv").exists():
+    training = (run_dir / "progress.csv").exists() or (run_dir / "episodes.csv").exists()
+    evaluation = (run_dir / "trajectory.csv").exists()
+    if training:
         from sumo_rl_drive.report.plots import plot_training
 
         written += plot_training(run_dir)
-    if (run_dir / "trajectory.csv").exists():
-        written += _evaluation_plots(run_dir)
-    if not written:
+    if evaluation:
+        written += _evaluation_plots(run_dir)  # nothing to draw if the ego kept its lane
+    if not (training or evaluation):
         raise ConfigError(f"{run_dir}: no episodes.csv/progress.csv (training) or trajectory.csv (evaluation)")
     return written
 

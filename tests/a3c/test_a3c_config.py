@@ -45,7 +45,7 @@ def test_partial_file_keeps_defaults_and_null_grad_norm(tmp_path: Path) -> None:
 
 def test_config_is_frozen() -> None:
     with pytest.raises(pydantic.ValidationError):
-        AgentConfig().gamma = 0.5  # type: ignore[misc]
+        AgentConfig().gamma = 0.5
 
 
 @pytest.mark.parametrize(

@@ -19,8 +19,9 @@ from sumo_rl_drive.a3c.worker import (
     sync_local,
 )
 
-AGENT = AgentConfig(hidden_sizes=(8,), entropy_beta=0.01, max_grad_norm=None, lr_actor=1e-2,
-                    lr_critic=1e-2)
+AGENT = AgentConfig(
+    hidden_sizes=(8,), entropy_beta=0.01, max_grad_norm=None, lr_actor=1e-2, lr_critic=1e-2
+)
 
 
 def aliasing_handoff(local: nn.Module, shared: nn.Module) -> None:
@@ -36,8 +37,12 @@ def _shared(
     """Shared networks whose optimizers record the gradient they apply at each step."""
     torch.manual_seed(seed)
     actor, critic = build_models(3, 2, agent)
-    shared = SharedModels(actor, critic, SharedRMSprop(actor.parameters(), lr=1e-2),
-                          SharedRMSprop(critic.parameters(), lr=1e-2))
+    shared = SharedModels(
+        actor,
+        critic,
+        SharedRMSprop(actor.parameters(), lr=1e-2),
+        SharedRMSprop(critic.parameters(), lr=1e-2),
+    )
     applied: list[list[list[torch.Tensor]]] = [[], []]  # [actor, critic] per update
     for opt, log in ((shared.actor_opt, applied[0]), (shared.critic_opt, applied[1])):
         params = [p for g in opt.param_groups for p in g["params"]]
@@ -68,8 +73,12 @@ def _run_updates(handoff: GradHandoff, updates: int = 3) -> tuple[list, list]:
 
 
 def _same(computed: list, applied: list) -> bool:
-    return all(torch.equal(c, a) for cu, au in zip(computed, applied, strict=True)
-               for cn, an in zip(cu, au, strict=True) for c, a in zip(cn, an, strict=True))
+    return all(
+        torch.equal(c, a)
+        for cu, au in zip(computed, applied, strict=True)
+        for cn, an in zip(cu, au, strict=True)
+        for c, a in zip(cn, an, strict=True)
+    )
 
 
 def test_applied_gradient_equals_computed_over_consecutive_updates() -> None:
@@ -127,8 +136,16 @@ def test_gradients_are_clipped_per_network(norm: float) -> None:
     agent = AgentConfig(hidden_sizes=(8,), max_grad_norm=norm)
     shared, applied = _shared(0, agent)
     actor, critic = build_models(3, 2, agent)
-    a3c_update(torch.randn(4, 3), torch.randn(4, 2), [1.0, 1.0, 1.0, 1.0], 5.0, actor, critic,
-               shared, agent)
+    a3c_update(
+        torch.randn(4, 3),
+        torch.randn(4, 2),
+        [1.0, 1.0, 1.0, 1.0],
+        5.0,
+        actor,
+        critic,
+        shared,
+        agent,
+    )
     for net_grads in (applied[0][0], applied[1][0]):
-        total = torch.sqrt(sum((g**2).sum() for g in net_grads))
+        total = torch.stack([(g**2).sum() for g in net_grads]).sum().sqrt()
         assert float(total) == pytest.approx(norm, rel=1e-4)

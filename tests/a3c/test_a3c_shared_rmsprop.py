@@ -13,14 +13,15 @@ LR, ALPHA, EPS = 1e-2, 0.99, 0.1
 
 def _params(seed: int) -> list[torch.nn.Parameter]:
     g = torch.Generator().manual_seed(seed)
-    return [torch.nn.Parameter(torch.randn(4, 3, generator=g)),
-            torch.nn.Parameter(torch.randn(3, generator=g))]
+    return [
+        torch.nn.Parameter(torch.randn(4, 3, generator=g)),
+        torch.nn.Parameter(torch.randn(3, generator=g)),
+    ]
 
 
 def _grads(seed: int, steps: int) -> list[list[torch.Tensor]]:
     g = torch.Generator().manual_seed(seed)
-    return [[torch.randn(4, 3, generator=g) * 3, torch.randn(3, generator=g)]
-            for _ in range(steps)]
+    return [[torch.randn(4, 3, generator=g) * 3, torch.randn(3, generator=g)] for _ in range(steps)]
 
 
 @pytest.mark.parametrize("steps", [1, 5])
@@ -73,8 +74,9 @@ def test_rejects_bad_hyperparameters() -> None:
         SharedRMSprop(_params(0), lr=0.0)
 
 
-def _child_step(params: list[torch.nn.Parameter], opt: SharedRMSprop,
-                grads: list[torch.Tensor]) -> None:
+def _child_step(
+    params: list[torch.nn.Parameter], opt: SharedRMSprop, grads: list[torch.Tensor]
+) -> None:
     for p, g in zip(params, grads, strict=True):
         p.grad = g
     opt.step()

@@ -9,6 +9,7 @@ from __future__ import annotations
 import functools
 import math
 import os
+import time
 from typing import Any
 
 import gymnasium
@@ -31,19 +32,25 @@ class ToyDriveEnv(gymnasium.Env[np.ndarray, np.ndarray]):
     (v > 45) or "offroad" (|y| > 1.5); truncates after ``max_steps``.
 
     Fault injection for the trainer tests: ``nan_after`` makes the reward NaN from that
-    many steps of this env instance on; ``die_after`` makes the process exit abruptly.
+    many steps of this env instance on; ``die_after`` makes the process exit abruptly;
+    ``hang_on_close`` makes ``close()`` of an env that has stepped never return.
     """
 
     metadata: dict[str, Any] = {"render_modes": []}
 
     def __init__(
-        self, max_steps: int = 100, nan_after: int | None = None, die_after: int | None = None
+        self,
+        max_steps: int = 100,
+        nan_after: int | None = None,
+        die_after: int | None = None,
+        hang_on_close: bool = False,
     ) -> None:
         self.observation_space = gymnasium.spaces.Box(-5.0, 5.0, (3,), np.float32)
         self.action_space = gymnasium.spaces.Box(-1.0, 1.0, (2,), np.float32)
         self.max_steps = max_steps
         self.nan_after = nan_after
         self.die_after = die_after
+        self.hang_on_close = hang_on_close
         self.total_steps = 0
         self._v = V_TARGET
         self._y = 0.0
@@ -85,6 +92,10 @@ class ToyDriveEnv(gymnasium.Env[np.ndarray, np.ndarray]):
         }
         truncated = self._t >= self.max_steps and not (collision or offroad)
         return self._obs(), reward, collision or offroad, truncated, info
+
+    def close(self) -> None:
+        while self.hang_on_close and self.total_steps > 0:
+            time.sleep(1.0)
 
 
 def make_toy_env(seed: int, **kwargs: Any) -> ToyDriveEnv:

@@ -2,7 +2,10 @@
 
 from __future__ import annotations
 
+import os
 import queue
+import signal
+import time
 from typing import Any
 
 import gymnasium
@@ -21,6 +24,7 @@ from sumo_rl_drive.a3c.worker import (
     RolloutDone,
     SharedModels,
     UpdateStats,
+    WorkerPool,
     WorkerSpec,
     derive_seed,
     reserve_step,
@@ -44,8 +48,9 @@ class FixedLengthEnv(gymnasium.Env[np.ndarray, np.ndarray]):
     def obs_at(t: int) -> np.ndarray:
         return np.array([t, 1.0, -1.0], dtype=np.float32) * 0.3
 
-    def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None
-              ) -> tuple[np.ndarray, dict[str, Any]]:
+    def reset(
+        self, *, seed: int | None = None, options: dict[str, Any] | None = None
+    ) -> tuple[np.ndarray, dict[str, Any]]:
         super().reset(seed=seed)
         self.t = 0
         return self.obs_at(0), {}
@@ -54,8 +59,12 @@ class FixedLengthEnv(gymnasium.Env[np.ndarray, np.ndarray]):
         assert np.all(np.abs(action) <= 1.0)  # the env only ever sees clipped actions
         self.t += 1
         end = self.t == 5
-        info = {"speed_kmh": 36.0 * self.t, "collision": end and self.terminate,
-                "offroad": False, "sim_time_s": 0.1 * self.t}
+        info = {
+            "speed_kmh": 36.0 * self.t,
+            "collision": end and self.terminate,
+            "offroad": False,
+            "sim_time_s": 0.1 * self.t,
+        }
         info = {k: v for k, v in info.items() if k in self.info_keys}
         return self.obs_at(self.t), 1.0, end and self.terminate, end and not self.terminate, info
 
@@ -66,9 +75,16 @@ class FixedLengthEnv(gymnasium.Env[np.ndarray, np.ndarray]):
 def _run(env: FixedLengthEnv, budget: int, monkeypatch: pytest.MonkeyPatch) -> tuple[list, list]:
     calls: list[tuple[int, float, float]] = []
 
-    def fake_update(obs: torch.Tensor, actions: torch.Tensor, rewards: list[float],
-                    bootstrap: float, actor: Any, critic: Any, *args: Any, **kw: Any
-                    ) -> UpdateStats:
+    def fake_update(
+        obs: torch.Tensor,
+        actions: torch.Tensor,
+        rewards: list[float],
+        bootstrap: float,
+        actor: Any,
+        critic: Any,
+        *args: Any,
+        **kw: Any,
+    ) -> UpdateStats:
         with torch.no_grad():
             v_end = float(critic(torch.as_tensor(env.obs_at(env.t))))
         calls.append((len(rewards), bootstrap, v_end))
@@ -77,8 +93,12 @@ def _run(env: FixedLengthEnv, budget: int, monkeypatch: pytest.MonkeyPatch) -> t
     monkeypatch.setattr(worker_mod, "a3c_update", fake_update)
     torch.manual_seed(0)
     actor, critic = build_models(3, 2, AGENT)
-    shared = SharedModels(actor, critic, SharedRMSprop(actor.parameters(), lr=1e-3),
-                          SharedRMSprop(critic.parameters(), lr=1e-3))
+    shared = SharedModels(
+        actor,
+        critic,
+        SharedRMSprop(actor.parameters(), lr=1e-3),
+        SharedRMSprop(critic.parameters(), lr=1e-3),
+    )
     ctx = mp.get_context("spawn")
     counter, stop = ctx.Value("q", 0, lock=ctx.Lock()), ctx.RawValue("b", 0)
     spec = WorkerSpec(1, 123, lambda seed: env, AGENT, 3, 2, budget)
@@ -111,7 +131,9 @@ def test_messages_describe_episodes_and_cover_the_budget(
     assert sum(r.steps for r in rollouts) == 12  # the last rollout is cut by the budget
     assert sum(r.sim_time_s for r in rollouts) == pytest.approx(0.5 + 0.5 + 0.2)
     assert [(e.global_step, e.steps, e.end, e.collisions) for e in episodes] == [
-        (5, 5, "collision", 1), (10, 5, "collision", 1)]
+        (5, 5, "collision", 1),
+        (10, 5, "collision", 1),
+    ]
     first = episodes[0]
     assert first.slot == 1 and first.ret == 5.0 and first.sim_time_s == pytest.approx(0.5)
     assert first.mean_speed_kmh == pytest.approx(36.0 * 3)  # mean of 36, 72, ..., 180
@@ -136,7 +158,32 @@ def test_reserve_step_stops_at_the_budget() -> None:
 
 
 def test_worker_seeds_differ_by_slot_launch_and_run() -> None:
-    seeds = {derive_seed(run, slot, launch) for run in (0, 1) for slot in range(4)
-             for launch in range(3)}
+    seeds = {
+        derive_seed(run, slot, launch) for run in (0, 1) for slot in range(4) for launch in range(3)
+    }
     assert len(seeds) == 24
     assert derive_seed(7, 1, 0) == derive_seed(7, 1, 0)
+
+
+def _hold_lock_forever(counter: Any, held: Any) -> None:
+    counter.get_lock().acquire()
+    held.set()
+    while True:
+        time.sleep(1.0)
+
+
+@pytest.mark.slow
+def test_lock_held_by_a_killed_worker_is_released(capfd: pytest.CaptureFixture[str]) -> None:
+    ctx = mp.get_context("spawn")
+    counter, held = ctx.Value("q", 0, lock=ctx.Lock()), ctx.Event()
+    proc = ctx.Process(target=_hold_lock_forever, args=(counter, held), daemon=True)
+    proc.start()
+    assert held.wait(60)
+    os.kill(proc.pid, signal.SIGKILL)
+    proc.join(10)
+    pool = WorkerPool(ctx, None, 0, None, counter, ctx.RawValue("b", 0), [], 0, 1.0)  # type: ignore[arg-type]
+    pool._unstick_counter()
+    assert reserve_step(counter, 5) == 1  # would block forever without the release
+    assert "held the step counter's lock" in capfd.readouterr().err
+    pool._unstick_counter()  # a free lock is left alone
+    assert reserve_step(counter, 5) == 2

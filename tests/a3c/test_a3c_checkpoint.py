@@ -1,0 +1,147 @@
+"""Checkpoint round trip, atomic NaN refusal, typed errors, and the evaluation policy."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+import torch
+
+from sumo_rl_drive.a3c.checkpoint import (
+    Progress,
+    load_policy,
+    read_checkpoint,
+    restore_shared,
+    save_checkpoint,
+)
+from sumo_rl_drive.a3c.config import AgentConfig
+from sumo_rl_drive.a3c.networks import build_models
+from sumo_rl_drive.a3c.shared_rmsprop import SharedRMSprop
+from sumo_rl_drive.a3c.worker import SharedModels
+from sumo_rl_drive.errors import CheckpointError, TrainingError
+
+AGENT = AgentConfig(hidden_sizes=(16, 8))
+PROGRESS = Progress(global_step=1234, episodes=56, collisions=7, sim_time_s=98.7, wall_time_s=6.5)
+
+
+def _shared(seed: int, agent: AgentConfig = AGENT, obs: int = 3, act: int = 2) -> SharedModels:
+    torch.manual_seed(seed)
+    actor, critic = build_models(obs, act, agent)
+    shared = SharedModels(
+        actor,
+        critic,
+        SharedRMSprop(actor.parameters(), lr=1e-3),
+        SharedRMSprop(critic.parameters(), lr=1e-3),
+    )
+    for net, opt in ((actor, shared.actor_opt), (critic, shared.critic_opt)):
+        for p in net.parameters():
+            p.grad = torch.randn_like(p)
+        opt.step()
+    return shared
+
+
+def _save(path: Path, shared: SharedModels) -> None:
+    save_checkpoint(path, shared, AGENT, 3, 2, PROGRESS, seed=9, worker_launches=(2, 1))
+
+
+def test_round_trip_restores_weights_optimizer_state_and_counters(tmp_path: Path) -> None:
+    path = tmp_path / "checkpoint.pt"
+    src = _shared(0)
+    _save(path, src)
+    ckpt = read_checkpoint(path)
+    assert (ckpt.agent, ckpt.obs_size, ckpt.action_size) == (AGENT, 3, 2)
+    assert ckpt.progress == PROGRESS
+    assert (ckpt.seed, ckpt.worker_launches) == (9, (2, 1))
+    dst = _shared(1)
+    restore_shared(ckpt, dst)
+    for a, b in zip(src.actor.state_dict().values(), dst.actor.state_dict().values(), strict=True):
+        assert torch.equal(a, b)
+    for p, q in zip(src.critic.parameters(), dst.critic.parameters(), strict=True):
+        assert torch.equal(
+            src.critic_opt.state[p]["square_avg"], dst.critic_opt.state[q]["square_avg"]
+        )
+    assert not list(tmp_path.glob(".*tmp"))  # no temp file left behind
+
+
+def test_loads_with_weights_only(tmp_path: Path) -> None:
+    path = tmp_path / "checkpoint.pt"
+    _save(path, _shared(0))
+    payload = torch.load(path, weights_only=True)
+    assert payload["progress"]["global_step"] == 1234
+
+
+def test_non_finite_weights_are_refused_and_the_old_file_survives(tmp_path: Path) -> None:
+    path = tmp_path / "checkpoint.pt"
+    shared = _shared(0)
+    _save(path, shared)
+    before = path.read_bytes()
+    with torch.no_grad():
+        next(shared.critic.parameters())[0] = float("nan")
+    with pytest.raises(TrainingError, match="non-finite"):
+        _save(path, shared)
+    assert path.read_bytes() == before
+
+
+@pytest.mark.parametrize("content", [b"", b"not a checkpoint at all", None])
+def test_corrupt_or_truncated_file(tmp_path: Path, content: bytes | None) -> None:
+    path = tmp_path / "checkpoint.pt"
+    if content is None:  # a real checkpoint cut in half
+        _save(path, _shared(0))
+        content = path.read_bytes()[: path.stat().st_size // 2]
+    path.write_bytes(content)
+    with pytest.raises(CheckpointError, match="not a readable checkpoint") as info:
+        read_checkpoint(path)
+    assert "\n" not in str(info.value)
+
+
+def test_missing_file_and_missing_keys(tmp_path: Path) -> None:
+    with pytest.raises(CheckpointError, match="no checkpoint"):
+        read_checkpoint(tmp_path / "checkpoint.pt")
+    path = tmp_path / "checkpoint.pt"
+    _save(path, _shared(0))
+    payload = torch.load(path, weights_only=True)
+    del payload["critic_optimizer"]
+    torch.save(payload, path)
+    with pytest.raises(CheckpointError, match="critic_optimizer"):
+        read_checkpoint(path)
+
+
+def test_weights_that_do_not_fit_the_model(tmp_path: Path) -> None:
+    path = tmp_path / "checkpoint.pt"
+    _save(path, _shared(0))
+    ckpt = read_checkpoint(path)
+    other = _shared(0, obs=4)
+    with pytest.raises(CheckpointError, match="size mismatch for trunk.0.weight") as info:
+        restore_shared(ckpt, other)
+    assert "\n" not in str(info.value)
+
+
+def test_bad_agent_in_checkpoint(tmp_path: Path) -> None:
+    path = tmp_path / "checkpoint.pt"
+    _save(path, _shared(0))
+    payload = torch.load(path, weights_only=True)
+    payload["agent"]["gamma"] = 3.0
+    torch.save(payload, path)
+    with pytest.raises(CheckpointError, match="gamma"):
+        read_checkpoint(path)
+
+
+def test_load_policy_acts_with_the_mean(tmp_path: Path) -> None:
+    path = tmp_path / "checkpoint.pt"
+    shared = _shared(0)
+    _save(path, shared)
+    policy, meta = load_policy(path)
+    assert meta["global_step"] == 1234 and meta["obs_size"] == 3 and meta["action_size"] == 2
+    assert meta["agent"]["hidden_sizes"] == [16, 8]
+    obs = np.array([0.2, -0.1, 0.5], dtype=np.float32)
+    action = policy.act(obs)
+    with torch.no_grad():
+        mean, _ = shared.actor(torch.as_tensor(obs))
+    assert action.dtype == np.float32 and action.shape == (2,)
+    np.testing.assert_allclose(action, mean.numpy(), rtol=1e-6)
+    batch = policy.act(np.stack([obs, obs]), deterministic=False)
+    assert batch.shape == (2, 2) and np.all(np.abs(batch) <= 1.0)
+    assert not np.allclose(batch[0], action)
+    with pytest.raises(ValueError, match="features"):
+        policy.act(np.zeros(5, dtype=np.float32))

@@ -1,0 +1,51 @@
+"""Training plots: written atomically as PNGs from the CSVs, and tolerant of no data."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import pytest
+
+from sumo_rl_drive.report.csv_log import EPISODE_COLUMNS, PROGRESS_COLUMNS
+from sumo_rl_drive.report.plots import plot_training
+
+PNG_MAGIC = b"\x89PNG\r\n\x1a\n"
+
+
+def _write_run(run: Path) -> None:
+    eps = [",".join(EPISODE_COLUMNS)]
+    for i in range(1, 41):
+        eps.append(f"{i % 2},{i},{i * 25},25,2.5,{i * 0.5},time_limit,0,100.0,{i * 0.1}")
+    (run / "episodes.csv").write_text("\n".join(eps) + "\n1,41,10")  # torn last line
+    prog = [",".join(PROGRESS_COLUMNS)]
+    for k in range(1, 5):
+        prog.append(f"{k * 250},{k * 10},{k * 25.0},{k * 2.0},{4.0 / k},1000.0,{k * 1.0}")
+    prog.append("1250,50,125.0,,,900.0,5.0")  # a window without episodes
+    (run / "progress.csv").write_text("\n".join(prog) + "\n")
+
+
+def test_plots_are_pngs_in_the_run_dir(tmp_path: Path) -> None:
+    _write_run(tmp_path)
+    paths = plot_training(tmp_path)
+    assert [p.name for p in paths] == ["return.png", "collisions.png"]
+    for p in paths:
+        assert p.parent == tmp_path
+        assert p.read_bytes()[:8] == PNG_MAGIC
+        assert p.stat().st_size > 5000
+    assert sorted(q.name for q in tmp_path.iterdir()) == [
+        "collisions.png",
+        "episodes.csv",
+        "progress.csv",
+        "return.png",
+    ]  # no temp files
+
+
+def test_run_without_data_still_gets_plots(tmp_path: Path) -> None:
+    (tmp_path / "episodes.csv").write_text(",".join(EPISODE_COLUMNS) + "\n")
+    paths = plot_training(tmp_path)
+    assert all(p.read_bytes()[:8] == PNG_MAGIC for p in paths)
+
+
+def test_not_a_directory(tmp_path: Path) -> None:
+    with pytest.raises(FileNotFoundError):
+        plot_training(tmp_path / "missing")

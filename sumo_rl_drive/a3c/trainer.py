@@ -142,7 +142,15 @@ def train(config: TrainConfig) -> TrainSummary:
         CheckpointError: ``resume`` and the checkpoint is missing, corrupt or mismatched.
         TrainingError: non-finite shared weights, or workers keep dying.
     """
+    threads = torch.get_num_threads()
     torch.set_num_threads(1)  # the trainer only supervises; idle threads would spin
+    try:
+        return _train(config)
+    finally:
+        torch.set_num_threads(threads)  # leave the caller's process as it was
+
+
+def _train(config: TrainConfig) -> TrainSummary:
     obs_size, action_size = _env_sizes(config.env_factory, config.seed)
     ckpt = _checkpoint_to_resume(config, obs_size, action_size)
     shared = _build_shared(config.agent, obs_size, action_size, config.seed)

@@ -405,6 +405,7 @@ class WorkerPool:
         self._queues: dict[int, Any] = {}
         self._errors: dict[int, WorkerFailed] = {}
         self._budget_reached_at: float | None = None
+        self._terminated: set[int] = set()  # pids sent SIGTERM after the join timeout
 
     def start(self, slot: int) -> None:
         """Launch a process for ``slot`` (seed from run seed, slot and launch count)."""
@@ -458,8 +459,8 @@ class WorkerPool:
         proc.close()
         self._queues.pop(slot).close()
         del self._procs[slot]
-        if code == 0:
-            return
+        if code == 0 or pid in self._terminated:
+            return  # finished, or a straggler we terminated after the budget
         err = self._errors.pop(slot, None)
         why = err.error if err else (f"killed by signal {-code}" if code < 0 else f"exit {code}")
         _log(f"worker {slot} (pid {pid}) died: {why}")
@@ -494,11 +495,17 @@ class WorkerPool:
             return
         if self._budget_reached_at is None:
             self._budget_reached_at = now
-        elif now - self._budget_reached_at > self._join_timeout_s:
-            for slot, proc in self._procs.items():
-                if proc.exitcode is None:
-                    _log(f"worker {slot} (pid {proc.pid}) still running; terminating it")
-                    proc.terminate()
+            return
+        waited = now - self._budget_reached_at
+        for slot, proc in self._procs.items():
+            if proc.exitcode is not None or waited <= self._join_timeout_s:
+                continue
+            if proc.pid not in self._terminated:
+                _log(f"worker {slot} (pid {proc.pid}) still running; terminating it")
+                proc.terminate()
+                self._terminated.add(proc.pid)
+            elif waited > 2 * self._join_timeout_s:
+                proc.kill()  # it ignored SIGTERM
 
     def shutdown(self, timeout_s: float) -> None:
         """Stop every worker: set the stop flag, wait ``timeout_s``, terminate, then kill."""

@@ -31,6 +31,12 @@ def aliasing_handoff(local: nn.Module, shared: nn.Module) -> None:
             sp._grad = lp.grad
 
 
+def _grad(p: torch.Tensor) -> torch.Tensor:
+    if p.grad is None:
+        raise AssertionError("a parameter has no gradient")
+    return p.grad.clone()
+
+
 def _shared(
     seed: int, agent: AgentConfig = AGENT
 ) -> tuple[SharedModels, list[list[list[torch.Tensor]]]]:
@@ -48,7 +54,7 @@ def _shared(
         params = [p for g in opt.param_groups for p in g["params"]]
 
         def record(_opt: object, _a: object, _k: object, params=params, log=log) -> None:
-            log.append([p.grad.clone() for p in params])
+            log.append([_grad(p) for p in params])
 
         opt.register_step_pre_hook(record)
     return shared, applied
@@ -67,7 +73,7 @@ def _run_updates(handoff: GradHandoff, updates: int = 3) -> tuple[list, list]:
         actions = torch.randn(5, 2, generator=g)
         rewards = torch.rand(5, generator=g).tolist()
         a3c_update(obs, actions, rewards, 0.7, actor, critic, shared, AGENT, handoff=handoff)
-        computed.append([[p.grad.clone() for p in net.parameters()] for net in (actor, critic)])
+        computed.append([[_grad(p) for p in net.parameters()] for net in (actor, critic)])
     per_update = [[applied[0][i], applied[1][i]] for i in range(updates)]
     return computed, per_update
 

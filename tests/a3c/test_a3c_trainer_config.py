@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from pathlib import Path
+from typing import Any
 
 import pytest
 import torch
@@ -20,8 +21,8 @@ from sumo_rl_drive.errors import CheckpointError, ConfigError
 AGENT = AgentConfig(hidden_sizes=(8,))
 
 
-def _config(out: Path, **kw: object) -> TrainConfig:
-    args: dict[str, object] = {"steps": 100, **kw}
+def _config(out: Path, **kw: Any) -> TrainConfig:
+    args: dict[str, Any] = {"steps": 100, **kw}
     return TrainConfig(env_factory=make_toy_env, agent=AGENT, out_dir=out, **args)
 
 

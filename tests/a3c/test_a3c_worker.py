@@ -178,7 +178,7 @@ def test_lock_held_by_a_killed_worker_is_released(capfd: pytest.CaptureFixture[s
     counter, held = ctx.Value("q", 0, lock=ctx.Lock()), ctx.Event()
     proc = ctx.Process(target=_hold_lock_forever, args=(counter, held), daemon=True)
     proc.start()
-    assert held.wait(60)
+    assert held.wait(60) and proc.pid is not None
     os.kill(proc.pid, signal.SIGKILL)
     proc.join(10)
     pool = WorkerPool(ctx, None, 0, None, counter, ctx.RawValue("b", 0), [], 0, 1.0)  # type: ignore[arg-type]

@@ -11,6 +11,6 @@ rmsprop_eps: 0.1           # chosen here: RMSProp epsilon (A3C reference setups)
 entropy_beta: 1.0e-4       # chosen here: entropy bonus weight
 max_grad_norm: 40.0        # chosen here: gradient clipping (global L2 norm)
 value_loss_coef: 0.5       # chosen here: 0.5 * (R - V)^2, i.e. the paper's critic update
-checkpoint_every: 100000   # global steps between checkpoints
+checkpoint_every: 20000    # global steps between checkpoints (~15-30 s of training here)
 report_every: 5000         # global steps between progress.csv rows
 training_reward: null      # train on the scenario's reward (highway-paper)

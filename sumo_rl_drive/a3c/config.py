@@ -67,7 +67,7 @@ class AgentConfig(BaseModel):
         default=0.5, gt=0.0, description="Scale of the critic's squared error (see class doc)."
     )
     checkpoint_every: int = Field(
-        default=100_000, ge=1, description="Save checkpoint.pt every this many global steps."
+        default=20_000, ge=1, description="Save checkpoint.pt every this many global steps."
     )
     report_every: int = Field(
         default=5_000, ge=1, description="Write a progress.csv row every this many global steps."

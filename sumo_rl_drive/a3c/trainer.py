@@ -361,6 +361,8 @@ class _Session:
             smoothing=0.1,
         )
         try:
+            if not self.ckpt_path.exists():  # so that --resume works from the very start
+                self._save(self.start.global_step)
             if self.start.global_step < cfg.steps:
                 self.pool.start_all(cfg.workers)
             while not self._tick(bar):

@@ -69,7 +69,10 @@ def bench_env(scenario_file: str, steps: int, seed: int) -> int:
     print(f"raw SUMO            {r['raw_sumo_steps_per_s']:10.1f} steps/s (simulationStep only)")
     print(f"env, random actions {r['env_steps_per_s']:10.1f} steps/s")
     print(f"ratio env / raw     {r['env_over_raw']:10.3f}  (target >= 0.75)")
-    print(f"reset               {r['reset_ms']:10.2f} ms mean over {r['resets']} resets (target <= 50)")
+    print(
+        f"reset               {r['reset_ms']:10.2f} ms mean over {r['resets']} resets "
+        "(target <= 50)"
+    )
     print(json.dumps(r))
     return 0
 
@@ -81,7 +84,9 @@ def bench_learner_cli(scenario_file: str, agent_file: str, steps: int, seed: int
     from sumo_rl_drive.training import EnvFactory
 
     load_scenario(scenario_file)  # fail early, in this process, on a bad file
-    r = bench_learner(EnvFactory(str(Path(scenario_file).resolve())), load_agent(agent_file), steps, seed)
+    r = bench_learner(
+        EnvFactory(str(Path(scenario_file).resolve())), load_agent(agent_file), steps, seed
+    )
     for k, v in r.items():
         print(f"{k:32s} {v}")
     print(json.dumps(r))

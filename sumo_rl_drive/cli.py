@@ -79,9 +79,15 @@ def _train(a: argparse.Namespace) -> int:
     from sumo_rl_drive.training import run_training
 
     return run_training(
-        scenario=a.scenario, agent=a.agent, workers=a.workers, steps=a.steps,
-        out=Path(a.out), seed=a.seed, resume=a.resume, progress=not a.no_progress,
-    )  # fmt: skip
+        scenario=a.scenario,
+        agent=a.agent,
+        workers=a.workers,
+        steps=a.steps,
+        out=Path(a.out),
+        seed=a.seed,
+        resume=a.resume,
+        progress=not a.no_progress,
+    )
 
 
 def _report(a: argparse.Namespace) -> int:
@@ -103,22 +109,32 @@ def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="sumo-rl-drive", description=__doc__.splitlines()[0])
     sub = p.add_subparsers(dest="command", required=True)
 
-    net = sub.add_parser("network", help="the ring network").add_subparsers(dest="action", required=True)
+    net = sub.add_parser("network", help="the ring network").add_subparsers(
+        dest="action", required=True
+    )
     nb = net.add_parser("build", help="write the ring's plain XML and build it with netconvert")
     nb.add_argument("--radius", type=float, default=200.0, help="curve radius [m] (default 200)")
-    nb.add_argument("--length", type=float, default=1770.0, help="centreline length [m] (default 1770)")
-    nb.add_argument("--side", choices=("left", "right", "both"), default="both", help="driving side")
+    nb.add_argument(
+        "--length", type=float, default=1770.0, help="centreline length [m] (default 1770)"
+    )
+    nb.add_argument(
+        "--side", choices=("left", "right", "both"), default="both", help="driving side"
+    )
     nb.add_argument("--out", default="networks", help="output folder (default networks/)")
     nb.set_defaults(func=_network_build)
 
-    sc = sub.add_parser("scenario", help="scenario files").add_subparsers(dest="action", required=True)
+    sc = sub.add_parser("scenario", help="scenario files").add_subparsers(
+        dest="action", required=True
+    )
     chk = sc.add_parser("check", help="validate a scenario file")
     chk.add_argument("file")
     chk.set_defaults(func=_scenario_check)
     bld = sc.add_parser("build", help="write .net.xml, .rou.xml and .sumocfg for sumo-gui")
     bld.add_argument("file")
     bld.add_argument("--out", required=True, help="output folder")
-    bld.add_argument("--seed", type=int, default=None, help="placement seed (default: the scenario's)")
+    bld.add_argument(
+        "--seed", type=int, default=None, help="placement seed (default: the scenario's)"
+    )
     bld.set_defaults(func=_scenario_build)
 
     rw = sub.add_parser("reward", help="reward specs").add_subparsers(dest="action", required=True)

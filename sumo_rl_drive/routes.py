@@ -74,7 +74,9 @@ def laps_needed(scenario: Scenario, geometry: RoadGeometry) -> int:
     return math.ceil(scenario.episode.length_s * fastest / 3.6 / geometry.length) + 2
 
 
-def plan_traffic(scenario: Scenario, geometry: RoadGeometry, rng: np.random.Generator, tag: str) -> TrafficPlan:
+def plan_traffic(
+    scenario: Scenario, geometry: RoadGeometry, rng: np.random.Generator, tag: str
+) -> TrafficPlan:
     """Draw one episode's placement: evenly spaced cars with a random phase per lane.
 
     The ego's own lane is phased so that the ego starts midway between two cars.
@@ -82,7 +84,11 @@ def plan_traffic(scenario: Scenario, geometry: RoadGeometry, rng: np.random.Gene
     """
     start = scenario.ego.start
     ego_lane = int(rng.integers(2)) if start.lane == "random" else LANES.index(start.lane)
-    ego_s = float(rng.uniform(0, geometry.length)) if start.position_m == "random" else float(start.position_m) % geometry.length
+    ego_s = (
+        float(rng.uniform(0, geometry.length))
+        if start.position_m == "random"
+        else float(start.position_m) % geometry.length
+    )
     sp = start.speed_kmh
     if sp == "random":
         sp = (60.0, 120.0)
@@ -102,16 +108,21 @@ def plan_traffic(scenario: Scenario, geometry: RoadGeometry, rng: np.random.Gene
             phase = float(rng.uniform(0, spacing))
         for i in range(n):
             s = (phase + i * spacing) % lane_len
-            cars.append(CarPlacement(f"{tag}.{LANES[lane][0]}{i}", lane, s, traffic.speed_kmh / 3.6))
+            cars.append(
+                CarPlacement(f"{tag}.{LANES[lane][0]}{i}", lane, s, traffic.speed_kmh / 3.6)
+            )
     return TrafficPlan(ego, tuple(cars))
 
 
-def types_and_routes_xml(scenario: Scenario, geometry: RoadGeometry, ego_length: float, ego_width: float) -> str:
+def types_and_routes_xml(
+    scenario: Scenario, geometry: RoadGeometry, ego_length: float, ego_width: float
+) -> str:
     """The ``<routes>`` body lines: vehicle types and one looping route per edge."""
     lines = []
     for lane, traffic in enumerate((scenario.traffic.traveling, scenario.traffic.passing)):
         lines.append(
-            f'    <vType id="{vtype_id(lane)}" length="{CAR_LENGTH_M:g}" minGap="{CAR_MIN_GAP_M:g}" '
+            f'    <vType id="{vtype_id(lane)}" length="{CAR_LENGTH_M:g}" '
+            f'minGap="{CAR_MIN_GAP_M:g}" '
             f'tau="{CAR_TAU_S:g}" maxSpeed="{traffic.speed_kmh / 3.6:.4f}" speedFactor="1" '
             f'speedDev="0" sigma="0" accel="2.6" decel="4.5" emergencyDecel="9" '
             f'lcStrategic="-1" lcCooperative="-1" lcSpeedGain="0" lcKeepRight="0" '
@@ -162,7 +173,9 @@ def write_route_file(
     return path
 
 
-def write_sumocfg(path: Path, net_file: Path, route_file: Path, step_length: float, seed: int) -> Path:
+def write_sumocfg(
+    path: Path, net_file: Path, route_file: Path, step_length: float, seed: int
+) -> Path:
     """A ``.sumocfg`` with the options the env runs SUMO with."""
     rel_net = Path(_relpath(net_file, path.parent))
     rel_rou = Path(_relpath(route_file, path.parent))

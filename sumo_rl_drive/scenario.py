@@ -64,7 +64,8 @@ class LaneTraffic(_Model):
         if hi > self.max_density_per_km:
             raise ValueError(
                 f"density_per_km {hi:g} is more cars than fit at {self.speed_kmh:g} km/h: "
-                f"allowed up to {self.max_density_per_km:.1f} (car + min gap + {CAR_TAU_S:g} s headway)"
+                f"allowed up to {self.max_density_per_km:.1f} "
+                f"(car + min gap + {CAR_TAU_S:g} s headway)"
             )
         return self
 
@@ -216,8 +217,10 @@ def scenario_from_dict(raw: dict[str, Any], source: Path | None = None) -> Scena
         field = ".".join(str(p) for p in loc)
         raise ConfigError(f"{where}: {field or 'scenario'}: {_message(err, tuple(loc))}") from None
     if not sc.network_path.is_file():
-        raise ConfigError(f"{where}: network.file: {sc.network_path} does not exist "
-                          f"(build it with `sumo-rl-drive network build`)")
+        raise ConfigError(
+            f"{where}: network.file: {sc.network_path} does not exist "
+            f"(build it with `sumo-rl-drive network build`)"
+        )
     sc.reward_spec()  # reward errors at load time
     _check_side(sc, where)
     return sc

@@ -21,7 +21,9 @@ def build_scenario_files(scenario_file: Path, out_dir: Path, seed: int | None = 
     """
     sc = load_scenario(scenario_file)
     geometry = RoadGeometry.from_net_file(sc.network_path)
-    plan = plan_traffic(sc, geometry, np.random.default_rng(sc.seed if seed is None else seed), tag="v")
+    plan = plan_traffic(
+        sc, geometry, np.random.default_rng(sc.seed if seed is None else seed), tag="v"
+    )
     ego = sc.ego.vehicle_params()
     out_dir.mkdir(parents=True, exist_ok=True)
     names = [f"{sc.name}.net.xml", f"{sc.name}.rou.xml", f"{sc.name}.sumocfg"]

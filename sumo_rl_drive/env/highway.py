@@ -57,7 +57,9 @@ class HighwayCruiseEnv(gym.Env[np.ndarray, np.ndarray]):
         baseline): actions are ignored and the step is scored with SUMO's motion."""
         self.scenario = scenario if isinstance(scenario, Scenario) else load_scenario(scenario)
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
-            raise ValueError(f"render_mode {render_mode!r}: allowed {self.metadata['render_modes']}")
+            raise ValueError(
+                f"render_mode {render_mode!r}: allowed {self.metadata['render_modes']}"
+            )
         self.render_mode = render_mode
         self.geometry = road_geometry(self.scenario.network_path)
         self.reward_spec = self.scenario.reward_spec()
@@ -73,7 +75,11 @@ class HighwayCruiseEnv(gym.Env[np.ndarray, np.ndarray]):
             raise ValueError(f"ego_driver {ego_driver!r}: allowed 'policy', 'sumo'")
         self.sumo_drives_ego = ego_driver == "sumo"
         self.bridge = SumoBridge(
-            self.scenario, self.geometry, self.params.length, self.params.width, self.sumo_drives_ego
+            self.scenario,
+            self.geometry,
+            self.params.length,
+            self.params.width,
+            self.sumo_drives_ego,
         )
         self._episode = 0
         self._steps = 0
@@ -85,7 +91,9 @@ class HighwayCruiseEnv(gym.Env[np.ndarray, np.ndarray]):
         self.plan: TrafficPlan | None = None
 
     # ------------------------------------------------------------------ gym API
-    def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None) -> tuple[np.ndarray, dict[str, Any]]:
+    def reset(
+        self, *, seed: int | None = None, options: dict[str, Any] | None = None
+    ) -> tuple[np.ndarray, dict[str, Any]]:
         super().reset(seed=seed)
         if seed is not None or not self.bridge.running:
             # SUMO's own seed, derived from the env's: a fresh simulation per explicit seed.
@@ -139,7 +147,9 @@ class HighwayCruiseEnv(gym.Env[np.ndarray, np.ndarray]):
         self._snapshot = None
 
     # ------------------------------------------------------------------ hooks
-    def _observe(self, snap: Snapshot, a_x: float, a_y: float) -> tuple[np.ndarray, float, dict[str, Any]]:
+    def _observe(
+        self, snap: Snapshot, a_x: float, a_y: float
+    ) -> tuple[np.ndarray, float, dict[str, Any]]:
         state = self.ego.state
         proj = self.geometry.project(state.x, state.y)
         p = self.geometry.lane_offset(proj.d)
@@ -196,13 +206,15 @@ class HighwayCruiseEnv(gym.Env[np.ndarray, np.ndarray]):
         x, y = car.x - half * math.cos(car.heading), car.y - half * math.sin(car.heading)
         a_x = (car.speed - prev.speed) / self.dt
         a_y = car.speed * wrap_angle(car.heading - prev.yaw) / self.dt
-        self.ego.state = VehicleState(x, y, car.heading, car.speed, accel=a_x, cg_ratio=prev.cg_ratio)
+        self.ego.state = VehicleState(
+            x, y, car.heading, car.speed, accel=a_x, cg_ratio=prev.cg_ratio
+        )
         return a_x, a_y
 
     def _overlaps(self, state: VehicleState, near: Surroundings, snap: Snapshot) -> bool:
         reach = (self.params.length + CAR_LENGTH_M) / 2 + 1.0
         ego = (state.x, state.y, state.yaw, self.params.length, self.params.width)
-        for vid, (x, y) in zip(near.ids, near.xy):
+        for vid, (x, y) in zip(near.ids, near.xy, strict=False):
             if abs(x) < reach and abs(y) < 3.0:
                 car = snap.cars[vid]
                 cx = car.x - CAR_LENGTH_M / 2 * math.cos(car.heading)

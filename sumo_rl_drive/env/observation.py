@@ -71,7 +71,9 @@ def surroundings(
         cy = car.y - half_car * math.sin(car.heading) - ego.y
         dist2 = cx * cx + cy * cy
         if dist2 <= CAR_RANGE_M * CAR_RANGE_M:
-            rows.append((dist2, vid, c * cx + s * cy, -s * cx + c * cy, car.speed - ego.speed, car.lane))
+            rows.append(
+                (dist2, vid, c * cx + s * cy, -s * cx + c * cy, car.speed - ego.speed, car.lane)
+            )
     rows.sort()
     gap = math.inf  # from every car in range, not only the N_CARS observed
     for _, _, x, _, _, lane in rows:
@@ -93,9 +95,10 @@ def build_observation(
     obs[1] = ego.v_x / VX_SCALE
     obs[2] = ego.v_y / VY_SCALE
     obs[3] = geometry.lane_offset(proj.d)
-    obs[4 : 4 + N_RAYS] = geometry.ray_distances(
-        ego.x, ego.y, ego.yaw, RAY_ANGLES, RAY_RANGE_M, s=proj.s
-    ) / RAY_RANGE_M
+    obs[4 : 4 + N_RAYS] = (
+        geometry.ray_distances(ego.x, ego.y, ego.yaw, RAY_ANGLES, RAY_RANGE_M, s=proj.s)
+        / RAY_RANGE_M
+    )
     n = len(near.ids)
     if n:
         cars = np.zeros((n, 4))

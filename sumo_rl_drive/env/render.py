@@ -41,7 +41,7 @@ def draw_frame(
         pts = np.asarray(points, dtype=float) - (ego.x, ego.y)
         x = pts[:, 0] * c - pts[:, 1] * s
         y = pts[:, 0] * s + pts[:, 1] * c
-        return list(zip(WIDTH_PX / 2 + x * PX_PER_M, HEIGHT_PX / 2 - y * PX_PER_M))
+        return list(zip(WIDTH_PX / 2 + x * PX_PER_M, HEIGHT_PX / 2 - y * PX_PER_M, strict=False))
 
     s_ego = geometry.project(ego.x, ego.y).s
     n = 120

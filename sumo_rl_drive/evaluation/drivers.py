@@ -46,11 +46,13 @@ class LaneKeepingDriver:
         a_x = self.a * (1 - (v / self.v0) ** 4)
         near = env.surroundings
         if near is not None:
-            for (x, _), rel, lane in zip(near.xy, near.rel_speed, near.lanes):
+            for (x, _), rel, lane in zip(near.xy, near.rel_speed, near.lanes, strict=False):
                 if lane == self.lane and x > 0:  # nearest car ahead in our lane
                     gap = max(x - (env.params.length + 5.0) / 2, 0.1)
                     dv = -rel  # closing speed [m/s]
-                    s_star = self.s0 + max(0.0, v * self.T + v * dv / (2 * math.sqrt(self.a * self.b)))
+                    s_star = self.s0 + max(
+                        0.0, v * self.T + v * dv / (2 * math.sqrt(self.a * self.b))
+                    )
                     a_x -= self.a * (s_star / gap) ** 2
                     break
         return a_x, a_y

@@ -26,7 +26,18 @@ from sumo_rl_drive.scenario import CAR_LENGTH_M, load_scenario
 
 POLICIES = ("a3c", "sumo", "keep-lane", "random")
 EVALUATION_COLUMNS = ["policy", "episode", "seed", *METRIC_COLUMNS]
-TRAJECTORY_COLUMNS = ["episode", "t", "vehicle", "is_ego", "ring_s", "lateral_m", "x", "y", "speed_kmh", "lane"]
+TRAJECTORY_COLUMNS = [
+    "episode",
+    "t",
+    "vehicle",
+    "is_ego",
+    "ring_s",
+    "lateral_m",
+    "x",
+    "y",
+    "speed_kmh",
+    "lane",
+]
 
 Actor = Callable[[np.ndarray, HighwayCruiseEnv], np.ndarray]
 
@@ -66,14 +77,21 @@ def evaluate(
     act = make_actor(policy, checkpoint, seed)
     env = HighwayCruiseEnv(sc, ego_driver="sumo" if policy == "sumo" else "policy")
     out_dir.mkdir(parents=True, exist_ok=True)
-    stale = ("evaluation.csv", "trajectory.csv", "summary.csv", "passing_track.png", "overtake_frames.png")
+    stale = (
+        "evaluation.csv",
+        "trajectory.csv",
+        "summary.csv",
+        "passing_track.png",
+        "overtake_frames.png",
+    )
     for name in stale:
         (out_dir / name).unlink(missing_ok=True)  # a new evaluation replaces the old one
     rows = []
     try:
-        with CsvLog(out_dir / "evaluation.csv", EVALUATION_COLUMNS) as ev_log, CsvLog(
-            out_dir / "trajectory.csv", TRAJECTORY_COLUMNS
-        ) as traj_log:
+        with (
+            CsvLog(out_dir / "evaluation.csv", EVALUATION_COLUMNS) as ev_log,
+            CsvLog(out_dir / "trajectory.csv", TRAJECTORY_COLUMNS) as traj_log,
+        ):
             for k in range(episodes):
                 if policy == "random":  # episode k's actions depend only on seed + k
                     act = make_actor(policy, None, seed + k)
@@ -85,11 +103,17 @@ def evaluate(
     finally:
         env.close()
     meta = {
-        "policy": policy, "checkpoint": checkpoint, "scenario": str(Path(scenario_file).resolve()),
-        "network": str(sc.network_path), "ring_length_m": env.geometry.length,
-        "episodes": episodes, "seed": seed,
-    }  # fmt: skip
-    (out_dir / "evaluation.yaml").write_text(yaml.safe_dump(meta, sort_keys=False), encoding="utf-8")
+        "policy": policy,
+        "checkpoint": checkpoint,
+        "scenario": str(Path(scenario_file).resolve()),
+        "network": str(sc.network_path),
+        "ring_length_m": env.geometry.length,
+        "episodes": episodes,
+        "seed": seed,
+    }
+    (out_dir / "evaluation.yaml").write_text(
+        yaml.safe_dump(meta, sort_keys=False), encoding="utf-8"
+    )
     table = pd.DataFrame(rows, columns=EVALUATION_COLUMNS)
     summarize(table).to_csv(out_dir / "summary.csv", index=False)
     return table
@@ -106,27 +130,53 @@ def _run_episode(
         obs, reward, term, trunc, info = env.step(act(obs, env))
         st = env.ego.state
         t = info["sim_time_s"]
-        ego_rows.append({
-            "t": t, "reward": reward, "speed_kmh": info["speed_kmh"], "lane": info["lane_index"],
-            "lane_offset": info["lane_offset"], "leader_gap_m": info["leader_gap_m"],
-            "accel": st.accel, "collision": info["collision"], "offroad": info["offroad"],
-            "ring_s": info["ring_s"],
-        })  # fmt: skip
-        traj.write({
-            "episode": episode, "t": t, "vehicle": "ego", "is_ego": 1, "ring_s": round(info["ring_s"], 3),
-            "lateral_m": round(g.project(st.x, st.y).d, 3), "x": round(st.x, 3), "y": round(st.y, 3),
-            "speed_kmh": round(info["speed_kmh"], 3), "lane": info["lane_index"],
-        })  # fmt: skip
+        ego_rows.append(
+            {
+                "t": t,
+                "reward": reward,
+                "speed_kmh": info["speed_kmh"],
+                "lane": info["lane_index"],
+                "lane_offset": info["lane_offset"],
+                "leader_gap_m": info["leader_gap_m"],
+                "accel": st.accel,
+                "collision": info["collision"],
+                "offroad": info["offroad"],
+                "ring_s": info["ring_s"],
+            }
+        )
+        traj.write(
+            {
+                "episode": episode,
+                "t": t,
+                "vehicle": "ego",
+                "is_ego": 1,
+                "ring_s": round(info["ring_s"], 3),
+                "lateral_m": round(g.project(st.x, st.y).d, 3),
+                "x": round(st.x, 3),
+                "y": round(st.y, 3),
+                "speed_kmh": round(info["speed_kmh"], 3),
+                "lane": info["lane_index"],
+            }
+        )
         for vid, car in env.nearby_cars.items():
             cx = car.x - CAR_LENGTH_M / 2 * math.cos(car.heading)
             cy = car.y - CAR_LENGTH_M / 2 * math.sin(car.heading)
             pr = g.project(cx, cy)
             car_rows.append({"t": t, "vehicle": vid, "ring_s": pr.s, "lane": car.lane})
-            traj.write({
-                "episode": episode, "t": t, "vehicle": vid, "is_ego": 0, "ring_s": round(pr.s, 3),
-                "lateral_m": round(pr.d, 3), "x": round(cx, 3), "y": round(cy, 3),
-                "speed_kmh": round(car.speed * 3.6, 3), "lane": car.lane,
-            })  # fmt: skip
+            traj.write(
+                {
+                    "episode": episode,
+                    "t": t,
+                    "vehicle": vid,
+                    "is_ego": 0,
+                    "ring_s": round(pr.s, 3),
+                    "lateral_m": round(pr.d, 3),
+                    "x": round(cx, 3),
+                    "y": round(cy, 3),
+                    "speed_kmh": round(car.speed * 3.6, 3),
+                    "lane": car.lane,
+                }
+            )
         if term or trunc:
             break
     cars = pd.DataFrame(car_rows, columns=["t", "vehicle", "ring_s", "lane"])

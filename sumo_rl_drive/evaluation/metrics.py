@@ -68,7 +68,9 @@ def count_overtakes(ego: pd.DataFrame, cars: pd.DataFrame, ring_length: float) -
     return passes
 
 
-def episode_metrics(ego: pd.DataFrame, cars: pd.DataFrame, dt: float, ring_length: float) -> dict[str, float]:
+def episode_metrics(
+    ego: pd.DataFrame, cars: pd.DataFrame, dt: float, ring_length: float
+) -> dict[str, float]:
     """The metrics of :data:`METRIC_COLUMNS` for one episode."""
     n = len(ego)
     sim_time = n * dt

@@ -40,13 +40,19 @@ def first_overtake(traj: pd.DataFrame) -> tuple[int, float] | None:
     return None
 
 
-def plot_passing_track(traj: pd.DataFrame, out: Path, ring_length: float, window_s: float = 16.0) -> Path | None:
+def plot_passing_track(
+    traj: pd.DataFrame, out: Path, ring_length: float, window_s: float = 16.0
+) -> Path | None:
     """Draw the ego and cars within 200 m every 1 s around the first lane change."""
     found = first_overtake(traj)
     if found is None:
         return None
     ep, t_change = found
-    g = traj[(traj["episode"] == ep) & (traj["t"] >= t_change - window_s / 2) & (traj["t"] <= t_change + window_s / 2)]
+    g = traj[
+        (traj["episode"] == ep)
+        & (traj["t"] >= t_change - window_s / 2)
+        & (traj["t"] <= t_change + window_s / 2)
+    ]
     g = g[np.isclose(g["t"] % 1.0, 0.0, atol=1e-6) | np.isclose(g["t"] % 1.0, 1.0, atol=1e-6)]
     ego = g[g["is_ego"] == 1]
     if ego.empty:
@@ -61,24 +67,51 @@ def plot_passing_track(traj: pd.DataFrame, out: Path, ring_length: float, window
     for y in (-3.5, 0.0, 3.5):
         ax.axhline(y, color="0.3", lw=1.5 if y else 0.8, ls="-" if y else "--")
     cars = g[g["is_ego"] == 0]
-    sc = ax.scatter(unroll(cars["ring_s"]), cars["lateral_m"], c=cars["speed_kmh"], cmap="viridis",
-                    vmin=60, vmax=140, marker="s", s=28, alpha=0.55, label="other cars")  # fmt: skip
-    ax.scatter(unroll(ego["ring_s"]), ego["lateral_m"], c=ego["speed_kmh"], cmap="viridis", vmin=60,
-               vmax=140, marker="o", s=70, edgecolors="red", linewidths=1.5, label="ego")  # fmt: skip
-    for x, y, v in zip(unroll(ego["ring_s"]), ego["lateral_m"], ego["speed_kmh"]):
-        ax.annotate(f"{v:.0f}", (x, y), textcoords="offset points", xytext=(0, 8), fontsize=7, ha="center")
+    sc = ax.scatter(
+        unroll(cars["ring_s"]),
+        cars["lateral_m"],
+        c=cars["speed_kmh"],
+        cmap="viridis",
+        vmin=60,
+        vmax=140,
+        marker="s",
+        s=28,
+        alpha=0.55,
+        label="other cars",
+    )
+    ax.scatter(
+        unroll(ego["ring_s"]),
+        ego["lateral_m"],
+        c=ego["speed_kmh"],
+        cmap="viridis",
+        vmin=60,
+        vmax=140,
+        marker="o",
+        s=70,
+        edgecolors="red",
+        linewidths=1.5,
+        label="ego",
+    )
+    for x, y, v in zip(unroll(ego["ring_s"]), ego["lateral_m"], ego["speed_kmh"], strict=False):
+        ax.annotate(
+            f"{v:.0f}", (x, y), textcoords="offset points", xytext=(0, 8), fontsize=7, ha="center"
+        )
     fig.colorbar(sc, ax=ax, label="speed [km/h]")
     ax.set_xlabel("distance along the ring from the ego's first position [m]")
     ax.set_ylabel("lateral offset [m] (+ left)")
     ax.set_ylim(-5, 5)
-    ax.set_title(f"passing track, episode {ep}, 1 s intervals around t = {t_change:.1f} s "
-                 f"(ego speed labelled in km/h)")  # fmt: skip
+    ax.set_title(
+        f"passing track, episode {ep}, 1 s intervals around t = {t_change:.1f} s "
+        f"(ego speed labelled in km/h)"
+    )
     ax.legend(loc="lower right", fontsize=8)
     fig.tight_layout()
     return _save(fig, out)
 
 
-def frame_strip(traj: pd.DataFrame, net_file: Path, out: Path, frames: int = 6, spacing_s: float = 2.0) -> Path | None:
+def frame_strip(
+    traj: pd.DataFrame, net_file: Path, out: Path, frames: int = 6, spacing_s: float = 2.0
+) -> Path | None:
     """A vertical strip of env-renderer frames around the first lane change."""
     from PIL import Image
 
@@ -111,15 +144,19 @@ def frame_strip(traj: pd.DataFrame, net_file: Path, out: Path, frames: int = 6, 
         cars = {}
         for _, c in g[(np.isclose(g["t"], t)) & (g["is_ego"] == 0)].iterrows():
             h = geometry.point_at(c["ring_s"])[2]
-            fx, fy = c["x"] + CAR_LENGTH_M / 2 * math.cos(h), c["y"] + CAR_LENGTH_M / 2 * math.sin(h)
+            fx, fy = (
+                c["x"] + CAR_LENGTH_M / 2 * math.cos(h),
+                c["y"] + CAR_LENGTH_M / 2 * math.sin(h),
+            )
             cars[c["vehicle"]] = CarState(fx, fy, h, c["speed_kmh"] / 3.6, int(c["lane"]))
         images.append(draw_frame(geometry, ego, VehicleParams(), cars))
     if not images:
         return None
-    strip = np.concatenate([np.pad(im, ((0, 4), (0, 0), (0, 0)), constant_values=255) for im in images])
+    strip = np.concatenate(
+        [np.pad(im, ((0, 4), (0, 0), (0, 0)), constant_values=255) for im in images]
+    )
     fd, tmp = tempfile.mkstemp(dir=out.parent, prefix=f".{out.name}.", suffix=".png")
     os.close(fd)
     Image.fromarray(strip).save(tmp)
     os.replace(tmp, out)
     return out
-

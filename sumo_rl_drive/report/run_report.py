@@ -24,7 +24,9 @@ def write_report(run_dir: Path) -> list[Path]:
     if evaluation:
         written += _evaluation_plots(run_dir)  # nothing to draw if the ego kept its lane
     if not (training or evaluation):
-        raise ConfigError(f"{run_dir}: no episodes.csv/progress.csv (training) or trajectory.csv (evaluation)")
+        raise ConfigError(
+            f"{run_dir}: no episodes.csv/progress.csv (training) or trajectory.csv (evaluation)"
+        )
     return written
 
 

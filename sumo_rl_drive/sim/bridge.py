@@ -142,19 +142,31 @@ class SumoBridge:
         assert self._tmp is not None
         return [
             "sumo",
-            "--net-file", str(self.scenario.network_path),
-            "--route-files", str(Path(self._tmp.name) / "types.rou.xml"),
-            "--step-length", f"{self.scenario.episode.step_length_s:g}",
-            "--seed", str(seed),
-            "--time-to-teleport", "-1",
-            "--collision.action", "warn",
-            "--collision.mingap-factor", "0",
-            "--collision.check-junctions", "true",
-            "--no-step-log", "true",
-            "--no-warnings", "true",
-            "--duration-log.disable", "true",
-            "--lanechange.duration", "3",  # gradual lane changes (only the sumo-driven ego)
-        ]  # fmt: skip
+            "--net-file",
+            str(self.scenario.network_path),
+            "--route-files",
+            str(Path(self._tmp.name) / "types.rou.xml"),
+            "--step-length",
+            f"{self.scenario.episode.step_length_s:g}",
+            "--seed",
+            str(seed),
+            "--time-to-teleport",
+            "-1",
+            "--collision.action",
+            "warn",
+            "--collision.mingap-factor",
+            "0",
+            "--collision.check-junctions",
+            "true",
+            "--no-step-log",
+            "true",
+            "--no-warnings",
+            "true",
+            "--duration-log.disable",
+            "true",
+            "--lanechange.duration",
+            "3",  # gradual lane changes (only the sumo-driven ego)
+        ]
 
     def close(self) -> None:
         """Close SUMO; safe to call twice."""
@@ -174,7 +186,9 @@ class SumoBridge:
     def __enter__(self) -> SumoBridge:
         return self
 
-    def __exit__(self, et: type[BaseException] | None, e: BaseException | None, tb: TracebackType | None) -> None:
+    def __exit__(
+        self, et: type[BaseException] | None, e: BaseException | None, tb: TracebackType | None
+    ) -> None:
         self.close()
 
     # ------------------------------------------------------------------ episodes
@@ -187,7 +201,9 @@ class SumoBridge:
         ls = self._need()
         try:
             if self._subscribed:  # a subscription on a removed vehicle fails the next step
-                ls.vehicle.unsubscribeContext(EGO_ID, ls.constants.CMD_GET_VEHICLE_VARIABLE, CONTEXT_RANGE_M)
+                ls.vehicle.unsubscribeContext(
+                    EGO_ID, ls.constants.CMD_GET_VEHICLE_VARIABLE, CONTEXT_RANGE_M
+                )
                 self._subscribed = False
             for vid in ls.vehicle.getIDList():
                 ls.vehicle.remove(vid)
@@ -197,16 +213,25 @@ class SumoBridge:
             for car in plan.cars:
                 edge, pos = g.edge_position(car.s)
                 ls.vehicle.add(
-                    car.vehicle_id, route_id(edge), vtype_id(car.lane), depart="now",
-                    departLane=str(car.lane), departPos=f"{pos:.3f}", departSpeed=f"{car.speed:.4f}",
-                )  # fmt: skip
+                    car.vehicle_id,
+                    route_id(edge),
+                    vtype_id(car.lane),
+                    depart="now",
+                    departLane=str(car.lane),
+                    departPos=f"{pos:.3f}",
+                    departSpeed=f"{car.speed:.4f}",
+                )
                 ls.vehicle.setLaneChangeMode(car.vehicle_id, 0)
             edge, pos = g.edge_position(plan.ego.s + self.ego_length / 2)
             ls.vehicle.add(
-                EGO_ID, route_id(edge), EGO_SUMO_TYPE if self.sumo_drives_ego else EGO_TYPE,
-                depart="now", departLane=str(plan.ego.lane), departPos=f"{pos:.3f}",
+                EGO_ID,
+                route_id(edge),
+                EGO_SUMO_TYPE if self.sumo_drives_ego else EGO_TYPE,
+                depart="now",
+                departLane=str(plan.ego.lane),
+                departPos=f"{pos:.3f}",
                 departSpeed=f"{plan.ego.speed:.4f}",
-            )  # fmt: skip
+            )
             if not self.sumo_drives_ego:
                 ls.vehicle.setSpeedMode(EGO_ID, 0)
                 ls.vehicle.setLaneChangeMode(EGO_ID, 0)
@@ -215,11 +240,14 @@ class SumoBridge:
             missing = len(plan.cars) + 1 - ls.vehicle.getIDCount()
             if missing:
                 raise SimulationError(
-                    f"SUMO inserted {len(plan.cars) + 1 - missing} of {len(plan.cars) + 1} vehicles "
+                    f"SUMO inserted {len(plan.cars) + 1 - missing} of {len(plan.cars) + 1} "
+                    "vehicles "
                     f"(pending: {list(ls.simulation.getPendingVehicles())[:5]})"
                 )
             self._cars = [c.vehicle_id for c in plan.cars]
-            ls.vehicle.subscribeContext(EGO_ID, ls.constants.CMD_GET_VEHICLE_VARIABLE, CONTEXT_RANGE_M, self._vars)
+            ls.vehicle.subscribeContext(
+                EGO_ID, ls.constants.CMD_GET_VEHICLE_VARIABLE, CONTEXT_RANGE_M, self._vars
+            )
             self._subscribed = True
         except ls.TraCIException as e:
             raise SimulationError(f"SUMO rejected the episode reset: {e}") from None
@@ -259,7 +287,9 @@ class SumoBridge:
             if vid == EGO_ID:
                 continue
             x, y = v.getPosition(vid)
-            out[vid] = CarState(x, y, heading_from_sumo(v.getAngle(vid)), v.getSpeed(vid), v.getLaneIndex(vid))
+            out[vid] = CarState(
+                x, y, heading_from_sumo(v.getAngle(vid)), v.getSpeed(vid), v.getLaneIndex(vid)
+            )
         return out
 
     def vehicle_count(self) -> int:

@@ -5,7 +5,9 @@ from __future__ import annotations
 import math
 
 
-def corners(cx: float, cy: float, heading: float, length: float, width: float) -> list[tuple[float, float]]:
+def corners(
+    cx: float, cy: float, heading: float, length: float, width: float
+) -> list[tuple[float, float]]:
     """The four corners of a footprint centred at (cx, cy) [m]."""
     c, s = math.cos(heading), math.sin(heading)
     hl, hw = length / 2, width / 2
@@ -29,7 +31,9 @@ def overlap(
     return True
 
 
-def lateral_extent(d: float, heading_error: float, length: float, width: float) -> tuple[float, float]:
+def lateral_extent(
+    d: float, heading_error: float, length: float, width: float
+) -> tuple[float, float]:
     """(min, max) lateral offset of a footprint whose centre is at offset ``d`` [m]."""
     half = abs(length / 2 * math.sin(heading_error)) + abs(width / 2 * math.cos(heading_error))
     return d - half, d + half

@@ -55,7 +55,11 @@ class RoadGeometry:
         self.seg_vec = nxt - self.centre  # (N, 2)
         self.seg_len = np.hypot(self.seg_vec[:, 0], self.seg_vec[:, 1])
         keep = self.seg_len > 1e-6
-        self.centre, self.seg_vec, self.seg_len = self.centre[keep], self.seg_vec[keep], self.seg_len[keep]
+        self.centre, self.seg_vec, self.seg_len = (
+            self.centre[keep],
+            self.seg_vec[keep],
+            self.seg_len[keep],
+        )
         self.seg_dir = self.seg_vec / self.seg_len[:, None]
         self.seg_heading = np.arctan2(self.seg_dir[:, 1], self.seg_dir[:, 0])
         self.cum_s = np.concatenate([[0.0], np.cumsum(self.seg_len)[:-1]])
@@ -72,7 +76,9 @@ class RoadGeometry:
         self._edge_p = np.stack(self.edges)  # (2, N, 2)
         self._edge_q = np.stack([np.roll(e, -1, axis=0) for e in self.edges])
         n = len(self.centre)
-        self._cum_ext = np.concatenate([self.cum_s - self.length, self.cum_s, self.cum_s + self.length])
+        self._cum_ext = np.concatenate(
+            [self.cum_s - self.length, self.cum_s, self.cum_s + self.length]
+        )
         self._n = n
 
     # ------------------------------------------------------------------ building

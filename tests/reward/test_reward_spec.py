@@ -280,7 +280,8 @@ def test_unknown_preset() -> None:
     with pytest.raises(RewardSpecError) as err:
         load_reward("highway", source=SRC)
     assert str(err.value) == (
-        f"{SRC}: unknown reward preset 'highway'; known presets: circuit-paper, highway-edge-margin, highway-paper"
+        f"{SRC}: unknown reward preset 'highway'; known presets: "
+        "circuit-paper, highway-edge-margin, highway-paper"
     )
 
 

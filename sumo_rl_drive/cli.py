@@ -18,10 +18,10 @@ DEFAULT_AGENT = "agents/a3c-paper.yaml"
 
 
 def _network_build(a: argparse.Namespace) -> int:
-    from sumo_rl_drive.network import RingSpec, build_network
+    from sumo_rl_drive.network import DrivingSide, RingSpec, build_network
 
     spec = RingSpec(length_m=a.length, radius_m=a.radius)
-    sides = ("left", "right") if a.side == "both" else (a.side,)
+    sides: tuple[DrivingSide, ...] = ("left", "right") if a.side == "both" else (a.side,)
     for side in sides:
         out = build_network(spec, side, Path(a.out))
         from sumo_rl_drive.sim.road import RoadGeometry

@@ -13,12 +13,12 @@ import math
 import os
 import shutil
 import subprocess
-import tempfile
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Literal
 from xml.sax.saxutils import quoteattr
 
+from sumo_rl_drive.atomic import atomic_write_text
 from sumo_rl_drive.errors import ConfigError, SimulationError
 
 DrivingSide = Literal["left", "right"]
@@ -106,7 +106,7 @@ def write_sources(spec: RingSpec, out_dir: Path) -> tuple[Path, Path]:
         f'    <node id="{k}" x="{_fmt(x)}" y="{_fmt(y)}" type="priority"/>'
         for k, (x, y) in nodes.items()
     ]
-    _atomic_write(nod, header + "<nodes>\n" + "\n".join(nod_lines) + "\n</nodes>\n")
+    atomic_write_text(nod, header + "<nodes>\n" + "\n".join(nod_lines) + "\n</nodes>\n")
     edge_lines = []
     for eid, a, b, shape in edges:
         shape_attr = f" shape={quoteattr(shape)}" if shape else ""
@@ -115,7 +115,7 @@ def write_sources(spec: RingSpec, out_dir: Path) -> tuple[Path, Path]:
             f'speed="{NETWORK_SPEED_LIMIT:.3f}" width="{spec.lane_width_m:g}" '
             f'spreadType="center" priority="1"{shape_attr}/>'
         )
-    _atomic_write(edg, header + "<edges>\n" + "\n".join(edge_lines) + "\n</edges>\n")
+    atomic_write_text(edg, header + "<edges>\n" + "\n".join(edge_lines) + "\n</edges>\n")
     return nod, edg
 
 
@@ -160,14 +160,3 @@ def netconvert_binary() -> str:
     if not found:
         raise SimulationError("netconvert not found: install eclipse-sumo (pip install -e .)")
     return found
-
-
-def _atomic_write(path: Path, text: str) -> None:
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.")
-    try:
-        with os.fdopen(fd, "w") as f:
-            f.write(text)
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise

@@ -30,6 +30,7 @@ import torch
 from sumo_rl_drive.a3c.config import AgentConfig, agent_from_dict
 from sumo_rl_drive.a3c.networks import Actor, build_models
 from sumo_rl_drive.a3c.worker import SharedModels
+from sumo_rl_drive.atomic import atomic_open
 from sumo_rl_drive.errors import CheckpointError, ConfigError, TrainingError
 
 CHECKPOINT_NAME = "checkpoint.pt"
@@ -108,15 +109,8 @@ def save_checkpoint(
         "progress": dict(vars(progress)),
         "rng": {"seed": seed, "worker_launches": list(worker_launches)},
     }
-    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
-    try:
-        with open(tmp, "wb") as f:
-            torch.save(payload, f)
-            f.flush()
-            os.fsync(f.fileno())
-        os.replace(tmp, path)
-    finally:
-        tmp.unlink(missing_ok=True)
+    with atomic_open(path) as f:
+        torch.save(payload, f)
     _fsync_dir(path.parent)
 
 

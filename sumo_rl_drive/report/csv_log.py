@@ -15,6 +15,8 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from types import TracebackType
 
+from sumo_rl_drive.atomic import atomic_write_text
+
 EPISODES_NAME = "episodes.csv"
 PROGRESS_NAME = "progress.csv"
 
@@ -150,20 +152,8 @@ def repair_csv(path: str | Path, columns: Sequence[str], max_global_step: int) -
     writer = csv.writer(buf, lineterminator="\n")
     writer.writerow(columns)
     writer.writerows(kept)
-    _atomic_write_text(path, buf.getvalue())
+    atomic_write_text(path, buf.getvalue())
     return len(kept)
-
-
-def _atomic_write_text(path: Path, text: str) -> None:
-    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
-    try:
-        with open(tmp, "w", newline="", encoding="utf-8") as f:
-            f.write(text)
-            f.flush()
-            os.fsync(f.fileno())
-        os.replace(tmp, path)
-    finally:
-        tmp.unlink(missing_ok=True)
 
 
 def last_value(path: str | Path, column: str) -> str | None:

@@ -7,8 +7,6 @@ cars at 1 s intervals along the unrolled ring, lanes drawn, speed shown by colou
 from __future__ import annotations
 
 import math
-import os
-import tempfile
 from pathlib import Path
 
 import numpy as np
@@ -16,16 +14,13 @@ import pandas as pd
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 
+from sumo_rl_drive.atomic import atomic_open
+
 
 def _save(fig: Figure, out: Path) -> Path:
     FigureCanvasAgg(fig)
-    fd, tmp = tempfile.mkstemp(dir=out.parent, prefix=f".{out.name}.", suffix=".png")
-    os.close(fd)
-    try:
-        fig.savefig(tmp, dpi=110)
-        os.replace(tmp, out)
-    finally:
-        Path(tmp).unlink(missing_ok=True)
+    with atomic_open(out) as f:
+        fig.savefig(f, format="png", dpi=110)
     return out
 
 
@@ -155,8 +150,6 @@ def frame_strip(
     strip = np.concatenate(
         [np.pad(im, ((0, 4), (0, 0), (0, 0)), constant_values=255) for im in images]
     )
-    fd, tmp = tempfile.mkstemp(dir=out.parent, prefix=f".{out.name}.", suffix=".png")
-    os.close(fd)
-    Image.fromarray(strip).save(tmp)
-    os.replace(tmp, out)
+    with atomic_open(out) as f:
+        Image.fromarray(strip).save(f, format="png")
     return out

@@ -10,7 +10,6 @@ sees half a file. A missing or empty CSV gives a plot that says so.
 
 from __future__ import annotations
 
-import os
 from pathlib import Path
 
 import pandas as pd
@@ -18,6 +17,7 @@ from matplotlib.axes import Axes
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 
+from sumo_rl_drive.atomic import atomic_open
 from sumo_rl_drive.report.csv_log import EPISODES_NAME, PROGRESS_NAME
 
 RETURN_PNG = "return.png"
@@ -87,13 +87,6 @@ def _no_data(ax: Axes) -> None:
 
 
 def _save(fig: Figure, path: Path) -> Path:
-    tmp = path.with_name(f".{path.stem}.{os.getpid()}.tmp.png")
-    try:
-        with open(tmp, "wb") as f:
-            fig.savefig(f, format="png")
-            f.flush()
-            os.fsync(f.fileno())
-        os.replace(tmp, path)
-    finally:
-        tmp.unlink(missing_ok=True)
+    with atomic_open(path) as f:
+        fig.savefig(f, format="png")
     return path

@@ -6,8 +6,6 @@ Uses matplotlib's object API with the Agg canvas (no pyplot, no display, thread-
 from __future__ import annotations
 
 import math
-import os
-import tempfile
 from pathlib import Path
 
 import numpy as np
@@ -15,6 +13,7 @@ from matplotlib.axes import Axes
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 
+from sumo_rl_drive.atomic import atomic_open
 from sumo_rl_drive.reward.functions import FUNCTIONS
 from sumo_rl_drive.reward.items import ITEMS
 from sumo_rl_drive.reward.spec import RewardSpec, RewardTerm
@@ -110,13 +109,6 @@ def plot_reward(spec: RewardSpec, out: Path) -> Path:
         ax.set_visible(False)
     fig.suptitle(f"reward {spec.name!r} (γ = {spec.gamma:g})")
 
-    out.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{out.name}.", suffix=".tmp", dir=out.parent)
-    try:
-        with os.fdopen(fd, "wb") as fh:
-            fig.savefig(fh, format="png", dpi=100)
-        os.replace(tmp, out)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
+    with atomic_open(out) as fh:
+        fig.savefig(fh, format="png", dpi=100)
     return out

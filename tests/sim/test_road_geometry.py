@@ -160,10 +160,11 @@ def test_point_at_project_round_trip(left_geometry, s, d):
     x, y, heading = g.point_at(s, d)
     p = g.project(x, y)
     # chords of 9.8 m turning by π/64: near a vertex the inside point may project onto the
-    # neighbouring chord, off by at most |d|·sin(π/64) along and |d|·(1 - cos) across
+    # neighbouring chord, off by at most |d|·sin(π/64) along and |d|·(1 - cos) across; where
+    # a curve meets its junction piece the two chords beside a vertex turn by up to ~1.05·π/64
     assert g.ring_delta(s, p.s) == pytest.approx(0.0, abs=0.2)
     assert p.d == pytest.approx(d, abs=0.02)
-    assert math.cos(p.road_heading - heading) > math.cos(math.pi / 64 + 1e-9)
+    assert math.cos(p.road_heading - heading) > math.cos(1.1 * math.pi / 64)
 
 
 def test_edge_position(left_geometry):

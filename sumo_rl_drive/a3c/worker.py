@@ -14,6 +14,7 @@ import dataclasses
 import os
 import signal
 import sys
+import tempfile
 import time
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
@@ -170,6 +171,44 @@ def apply_gradients(
     optimizer.step()
 
 
+def _finite_update(policy_loss: torch.Tensor, value_loss: torch.Tensor, *models: nn.Module) -> bool:
+    """Whether the losses and every gradient are finite (else the update is skipped)."""
+    if not (torch.isfinite(policy_loss) and torch.isfinite(value_loss)):
+        return False
+    return all(
+        p.grad is None or bool(torch.isfinite(p.grad).all()) for m in models for p in m.parameters()
+    )
+
+
+def _dump_rollout(
+    obs: torch.Tensor,
+    actions: torch.Tensor,
+    rewards: Sequence[float],
+    bootstrap: float,
+    actor: nn.Module,
+    critic: nn.Module,
+) -> None:
+    """Save a rollout whose update was not finite, and say where on stderr."""
+    fd, path = tempfile.mkstemp(prefix="a3c-nonfinite-rollout-", suffix=".pt")
+    os.close(fd)
+    torch.save(
+        {
+            "obs": obs,
+            "actions": actions,
+            "rewards": list(rewards),
+            "bootstrap": bootstrap,
+            "actor": actor.state_dict(),
+            "critic": critic.state_dict(),
+        },
+        path,
+    )
+    print(
+        f"a3c: non-finite update skipped (pid {os.getpid()}); rollout saved to {path}",
+        file=sys.stderr,
+        flush=True,
+    )
+
+
 class UpdateStats(NamedTuple):
     """Losses of one update (sums over the rollout's steps)."""
 
@@ -211,6 +250,9 @@ def a3c_update(
     critic.zero_grad()
     policy_loss.backward()
     value_loss.backward()
+    if not _finite_update(policy_loss, value_loss, actor, critic):
+        _dump_rollout(obs, actions, rewards, bootstrap, actor, critic)
+        return UpdateStats(float("nan"), float("nan"), float("nan"))
     apply_gradients(actor, shared.actor, shared.actor_opt, agent.max_grad_norm, handoff)
     apply_gradients(critic, shared.critic, shared.critic_opt, agent.max_grad_norm, handoff)
     return UpdateStats(policy_loss.item(), value_loss.item(), entropy.detach().mean().item())
@@ -338,6 +380,8 @@ def _train_loop(
                     raw = mean + var.sqrt() * torch.randn(mean.shape, generator=noise)
                 action = np.clip(raw.numpy(), low, high)
                 obs, reward, terminated, truncated, info = env.step(action)
+                if not (np.all(np.isfinite(obs)) and np.isfinite(reward)):
+                    raise EnvContractError(f"env returned a non-finite obs or reward {reward!r}")
                 obs_list.append(obs_t)
                 act_list.append(raw)
                 rewards.append(float(reward))

@@ -102,4 +102,12 @@ class SharedRMSprop(torch.optim.Optimizer):
                 square_avg.mul_(alpha).addcmul_(grad, grad, value=1.0 - alpha)
                 avg = square_avg.sqrt().add_(eps)
                 p.addcdiv_(grad, avg, value=-lr)
+                if not bool(torch.isfinite(p).all()):
+                    raise FloatingPointError(
+                        f"SharedRMSprop: parameter of shape {tuple(p.shape)} became non-finite; "
+                        f"grad finite {bool(torch.isfinite(grad).all())}, max |grad| "
+                        f"{float(grad.abs().max()):.3g}, square_avg min "
+                        f"{float(square_avg.min()):.3g} max {float(square_avg.max()):.3g}, "
+                        f"step {float(state['step'])}"
+                    )
         return loss

@@ -430,8 +430,14 @@ class _Session:
         if all_finite(self.shared.actor) and all_finite(self.shared.critic):
             return
         self.stop.value = 1
+        bad = [
+            f"{net}.{name} ({int((~torch.isfinite(p)).sum())} of {p.numel()})"
+            for net, model in (("actor", self.shared.actor), ("critic", self.shared.critic))
+            for name, p in model.named_parameters()
+            if not bool(torch.isfinite(p).all())
+        ]
         raise TrainingError(
-            f"shared model has non-finite weights at global step {gstep}; "
+            f"shared model has non-finite weights at global step {gstep} in {', '.join(bad)}; "
             f"last good checkpoint: {self.ckpt_path} (step "
             f"{self.last_saved_step})"
         )

@@ -66,6 +66,7 @@ from sumo_rl_drive.report.csv_log import (
 CONFIG_NAME = "config.yaml"
 _POLL_S = 0.05  # supervision period [s]
 _FINITE_CHECK_S = 1.0  # period of the NaN/inf check of the shared model [s]
+_NAN_CONFIRMATIONS = 3  # re-reads, _POLL_S apart, before non-finite weights stop a run
 
 
 @dataclass(frozen=True)
@@ -426,9 +427,19 @@ class _Session:
         elif isinstance(msg, WorkerExit) and msg.peak_rss_kb >= 0:
             self.peak_rss_kb.append(msg.peak_rss_kb)
 
+    def _finite(self) -> bool:
+        return all_finite(self.shared.actor) and all_finite(self.shared.critic)
+
     def _check_finite(self, gstep: int) -> None:
-        if all_finite(self.shared.actor) and all_finite(self.shared.critic):
+        if self._finite():
             return
+        # A read racing a worker's in-place update has been seen to report a non-finite
+        # value that a re-read a moment later does not: stop only on a lasting one.
+        for _ in range(_NAN_CONFIRMATIONS):
+            time.sleep(_POLL_S)
+            if self._finite():
+                print(f"a3c: transient non-finite read at step {gstep} ignored", file=sys.stderr)
+                return
         self.stop.value = 1
         bad = [
             f"{net}.{name} ({int((~torch.isfinite(p)).sum())} of {p.numel()})"

@@ -11,6 +11,7 @@ trainer is the only process that writes files.
 from __future__ import annotations
 
 import dataclasses
+import math
 import os
 import signal
 import sys
@@ -380,7 +381,7 @@ def _train_loop(
                     raw = mean + var.sqrt() * torch.randn(mean.shape, generator=noise)
                 action = np.clip(raw.numpy(), low, high)
                 obs, reward, terminated, truncated, info = env.step(action)
-                if not (np.all(np.isfinite(obs)) and np.isfinite(reward)):
+                if not (np.all(np.isfinite(obs)) and math.isfinite(float(reward))):
                     raise EnvContractError(f"env returned a non-finite obs or reward {reward!r}")
                 obs_list.append(obs_t)
                 act_list.append(raw)

@@ -29,7 +29,7 @@ from sumo_rl_drive.routes import TrafficPlan, plan_traffic
 from sumo_rl_drive.scenario import CAR_LENGTH_M, Scenario, load_scenario
 from sumo_rl_drive.sim.bridge import Snapshot, SumoBridge
 from sumo_rl_drive.sim.footprint import lateral_extent, overlap
-from sumo_rl_drive.sim.road import Projection, RoadGeometry
+from sumo_rl_drive.sim.road import RoadGeometry
 from sumo_rl_drive.vehicle.controller import EgoVehicle
 from sumo_rl_drive.vehicle.model import KinematicBicycle, VehicleState
 
@@ -87,7 +87,6 @@ class HighwayCruiseEnv(gym.Env[np.ndarray, np.ndarray]):
         self._prev_accel = (0.0, 0.0)
         self._snapshot: Snapshot | None = None
         self._near: Surroundings | None = None
-        self._proj: Projection | None = None
         self.plan: TrafficPlan | None = None
 
     # ------------------------------------------------------------------ gym API
@@ -177,7 +176,7 @@ class HighwayCruiseEnv(gym.Env[np.ndarray, np.ndarray]):
             edge_margin_m=edge_margin,
         )
         terms = self.reward_spec.evaluate(data)
-        self._snapshot, self._near, self._proj = snap, near, proj
+        self._snapshot, self._near = snap, near
         info = {
             "speed_kmh": data.speed_kmh,
             "lane_offset": p,

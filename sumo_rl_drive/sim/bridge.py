@@ -85,7 +85,6 @@ class SumoBridge:
         self._sumo: Any = None  # the libsumo module while running
         self._tmp: tempfile.TemporaryDirectory[str] | None = None
         self._vars: list[int] = []
-        self._cars: list[str] = []
         self._subscribed = False
         self.sumo_drives_ego = sumo_drives_ego
 
@@ -136,7 +135,6 @@ class SumoBridge:
         self._subscribed = False
         c = libsumo.constants
         self._vars = [c.VAR_POSITION, c.VAR_ANGLE, c.VAR_SPEED, c.VAR_LANE_INDEX]
-        self._cars = []
 
     def _args(self, seed: int) -> list[str]:
         assert self._tmp is not None
@@ -244,7 +242,6 @@ class SumoBridge:
                     "vehicles "
                     f"(pending: {list(ls.simulation.getPendingVehicles())[:5]})"
                 )
-            self._cars = [c.vehicle_id for c in plan.cars]
             ls.vehicle.subscribeContext(
                 EGO_ID, ls.constants.CMD_GET_VEHICLE_VARIABLE, CONTEXT_RANGE_M, self._vars
             )

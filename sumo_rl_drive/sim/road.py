@@ -165,11 +165,22 @@ class RoadGeometry:
         y = self.centre[i, 1] + uy * along + ux * d
         return float(x), float(y), float(self.seg_heading[i])
 
-    def curvature(self, s: float, window: float = 10.0) -> float:
-        """Signed road curvature around ``s`` (+ turning left) [1/m], from heading change."""
-        h0 = self.point_at(s - window / 2)[2]
-        h1 = self.point_at(s + window / 2)[2]
-        return ((h1 - h0 + math.pi) % (2 * math.pi) - math.pi) / window
+    def curvature(self, s: float, half_window: float = 15.0) -> float:
+        """Signed road curvature at ``s`` (+ turning left) [1/m].
+
+        From the circle through the centreline points at ``s`` and ``s ± half_window``; a
+        heading difference would jump by whole chord angles on the polygonal curves.
+        """
+        ax, ay, _ = self.point_at(s - half_window)
+        bx, by, _ = self.point_at(s)
+        cx, cy, _ = self.point_at(s + half_window)
+        cross = (bx - ax) * (cy - ay) - (by - ay) * (cx - ax)  # twice the signed area
+        sides = (
+            math.hypot(bx - ax, by - ay)
+            * math.hypot(cx - bx, cy - by)
+            * math.hypot(cx - ax, cy - ay)
+        )
+        return 2.0 * cross / sides if sides > 0 else 0.0
 
     def lane_offset(self, d: float) -> float:
         """Side-normalised track position p: -1/+1 at the traveling/passing-side edge."""

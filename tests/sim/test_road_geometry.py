@@ -313,3 +313,13 @@ def test_not_a_net_file_is_a_config_error(tmp_path):
     bad.write_text("<net version='1.20'><edge id='x'", encoding="utf-8")
     with pytest.raises(ConfigError, match="bad.net.xml: not a readable SUMO network"):
         RoadGeometry.from_net_file(bad)
+
+
+def test_curvature_is_zero_on_straights_and_one_over_r_on_curves(left_geometry):
+    g = left_geometry
+    assert g.curvature(100.0) == pytest.approx(0.0, abs=1e-9)  # south straight
+    # mid east curve: the circle through three centreline points 15 m apart; points on
+    # the 64-chord polygon lie up to 0.06 m inside the arc, so allow 12 %
+    mid_curves = [g.curvature(s) for s in np.arange(300.0, 840.0, 3.7)]
+    assert all(k == pytest.approx(1 / R, rel=0.12) for k in mid_curves)
+    assert np.mean(mid_curves) == pytest.approx(1 / R, rel=0.02)

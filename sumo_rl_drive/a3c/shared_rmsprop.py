@@ -102,7 +102,7 @@ class SharedRMSprop(torch.optim.Optimizer):
                 square_avg.mul_(alpha).addcmul_(grad, grad, value=1.0 - alpha)
                 avg = square_avg.sqrt().add_(eps)
                 p.addcdiv_(grad, avg, value=-lr)
-                if not bool(torch.isfinite(p).all()):
+                if not bool(torch.isfinite(p.detach().clone()).all()):  # see all_finite
                     raise FloatingPointError(
                         f"SharedRMSprop: parameter of shape {tuple(p.shape)} became non-finite; "
                         f"grad finite {bool(torch.isfinite(grad).all())}, max |grad| "

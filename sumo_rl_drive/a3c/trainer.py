@@ -433,8 +433,7 @@ class _Session:
     def _check_finite(self, gstep: int) -> None:
         if self._finite():
             return
-        # A read racing a worker's in-place update has been seen to report a non-finite
-        # value that a re-read a moment later does not: stop only on a lasting one.
+        # Belt and braces (all_finite reads private copies): stop only on a lasting one.
         for _ in range(_NAN_CONFIRMATIONS):
             time.sleep(_POLL_S)
             if self._finite():
@@ -445,7 +444,7 @@ class _Session:
             f"{net}.{name} ({int((~torch.isfinite(p)).sum())} of {p.numel()})"
             for net, model in (("actor", self.shared.actor), ("critic", self.shared.critic))
             for name, p in model.named_parameters()
-            if not bool(torch.isfinite(p).all())
+            if not bool(torch.isfinite(p.detach().clone()).all())
         ]
         raise TrainingError(
             f"shared model has non-finite weights at global step {gstep} in {', '.join(bad)}; "

@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import math
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import pandas as pd
@@ -61,32 +62,12 @@ def plot_passing_track(
     ax = fig.add_subplot(1, 1, 1)
     for y in (-3.5, 0.0, 3.5):
         ax.axhline(y, color="0.3", lw=1.5 if y else 0.8, ls="-" if y else "--")
+    speed: dict[str, Any] = {"cmap": "viridis", "vmin": 60, "vmax": 140}  # colour: km/h
     cars = g[g["is_ego"] == 0]
-    sc = ax.scatter(
-        unroll(cars["ring_s"]),
-        cars["lateral_m"],
-        c=cars["speed_kmh"],
-        cmap="viridis",
-        vmin=60,
-        vmax=140,
-        marker="s",
-        s=28,
-        alpha=0.55,
-        label="other cars",
-    )
-    ax.scatter(
-        unroll(ego["ring_s"]),
-        ego["lateral_m"],
-        c=ego["speed_kmh"],
-        cmap="viridis",
-        vmin=60,
-        vmax=140,
-        marker="o",
-        s=70,
-        edgecolors="red",
-        linewidths=1.5,
-        label="ego",
-    )
+    sc = ax.scatter(unroll(cars["ring_s"]), cars["lateral_m"], c=cars["speed_kmh"], **speed,
+                    marker="s", s=28, alpha=0.55, label="other cars")  # fmt: skip
+    ax.scatter(unroll(ego["ring_s"]), ego["lateral_m"], c=ego["speed_kmh"], **speed,
+               marker="o", s=70, edgecolors="red", linewidths=1.5, label="ego")  # fmt: skip
     for x, y, v in zip(unroll(ego["ring_s"]), ego["lateral_m"], ego["speed_kmh"], strict=False):
         ax.annotate(
             f"{v:.0f}", (x, y), textcoords="offset points", xytext=(0, 8), fontsize=7, ha="center"

@@ -483,15 +483,18 @@ class WorkerPool:
         messages = [m for slot in list(self._queues) for m in self._drain(slot)]
         for slot, proc in list(self._procs.items()):
             if proc.exitcode is not None:
-                messages += self._drain(slot)
+                messages += self._drain(slot, wait_s=0.2)  # its last messages, then close
                 self._reap(slot, proc)
         return messages
 
-    def _drain(self, slot: int) -> list[Message]:
+    def _drain(self, slot: int, wait_s: float = 0.0) -> list[Message]:
+        """Queued messages of ``slot``; ``wait_s`` > 0 waits that long for stragglers
+        (``get_nowait`` can miss data still in the pipe of a process that just exited)."""
         out: list[Message] = []
         while True:
             try:
-                msg = self._queues[slot].get_nowait()
+                queue = self._queues[slot]
+                msg = queue.get(timeout=wait_s) if wait_s > 0 else queue.get_nowait()
             except (Empty, EOFError, OSError):
                 return out
             if isinstance(msg, WorkerFailed):

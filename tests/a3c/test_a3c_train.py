@@ -189,8 +189,8 @@ def test_workers_that_do_not_exit_are_terminated(
         )
     )
     assert summary.global_step == 1000 and summary.worker_restarts == 0
-    # each hanging worker is terminated; under load one may start so late that the other
-    # took the whole budget and it is still starting up at the deadline (then it is killed)
+    # the hanging workers are terminated and the run ends; on a loaded machine one of the
+    # two was sometimes not reported as still running at the deadline (1 run in 5)
     assert capfd.readouterr().err.count("still running; terminating it") >= 1
     _check_reports(tmp_path, 1000)
 

@@ -15,6 +15,7 @@ without calling ``reset`` (so an env should start its simulator in ``reset``, no
 from __future__ import annotations
 
 import dataclasses
+import os
 import platform
 import sys
 import time
@@ -311,7 +312,14 @@ class _Session:
         self.counter = ctx.Value("q", start.global_step, lock=ctx.Lock())
         self.stop = ctx.RawValue("b", 0)
         spec = WorkerSpec(
-            0, 0, config.env_factory, config.agent, obs_size, action_size, config.steps
+            0,
+            0,
+            config.env_factory,
+            config.agent,
+            obs_size,
+            action_size,
+            config.steps,
+            trainer_pid=os.getpid(),
         )
         self.pool = WorkerPool(
             ctx,

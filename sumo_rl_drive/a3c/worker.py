@@ -120,6 +120,7 @@ class WorkerSpec:
     obs_size: int
     action_size: int
     step_budget: int
+    trainer_pid: int = 0  # the trainer's pid; 0 = whatever parent the worker starts with
 
 
 def derive_seed(run_seed: int, slot: int, launch: int) -> int:
@@ -362,7 +363,9 @@ def _train_loop(
             )
         episode = _Episode()
         budget_left = True
-        trainer_pid = os.getppid()  # if the trainer dies (kill -9), we are re-parented: stop
+        # If the trainer dies (kill -9) we are re-parented: stop. Its pid comes from the spec,
+        # since the trainer may already be gone by the time this line runs.
+        trainer_pid = spec.trainer_pid or os.getppid()
         while budget_left and not stop.value and os.getppid() == trainer_pid:
             sync_local(actor, shared.actor)
             sync_local(critic, shared.critic)

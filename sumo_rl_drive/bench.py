@@ -25,13 +25,7 @@ def measure_env(scenario_file: str | Path, steps: int, seed: int) -> dict[str, A
     try:
         env.reset(seed=seed)
         cars = len(env.plan.cars) if env.plan else 0
-        ls = env.bridge._need()  # raw SUMO: the same simulation, stepped alone
-        ls.vehicle.unsubscribeContext("ego", ls.constants.CMD_GET_VEHICLE_VARIABLE, 200.0)
-        env.bridge._subscribed = False
-        t0 = time.perf_counter()
-        for _ in range(steps):
-            ls.simulationStep()
-        raw = steps / (time.perf_counter() - t0)
+        raw = env.bridge.raw_steps_per_s(steps)  # the same simulation, stepped alone
 
         rng = np.random.default_rng(seed)
         env.reset(seed=seed)

@@ -146,6 +146,17 @@ def build_network(spec: RingSpec, side: DrivingSide, out_dir: Path) -> Path:
     return out
 
 
+def read_net_header(path: Path) -> str:
+    """The first 4 KiB of a ``.net.xml`` (its ``<net ...>`` element and attributes)."""
+    with open(path, encoding="utf-8", errors="replace") as f:
+        return f.read(4096)
+
+
+def is_lefthand(header: str) -> bool:
+    """Whether a net header (see :func:`read_net_header`) is built for left-hand traffic."""
+    return 'lefthand="true"' in header
+
+
 def netconvert_binary() -> str:
     """Path of ``netconvert`` from the pinned eclipse-sumo package (or PATH)."""
     try:

@@ -18,7 +18,7 @@ import yaml
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
 
 from sumo_rl_drive.errors import ConfigError
-from sumo_rl_drive.network import DrivingSide
+from sumo_rl_drive.network import DrivingSide, is_lefthand, read_net_header
 from sumo_rl_drive.reward import RewardSpec, load_reward
 from sumo_rl_drive.vehicle.model import VehicleParams
 
@@ -227,14 +227,13 @@ def scenario_from_dict(raw: dict[str, Any], source: Path | None = None) -> Scena
 
 
 def _check_side(sc: Scenario, where: str) -> None:
-    with open(sc.network_path, encoding="utf-8", errors="replace") as f:
-        head = f.read(4096)
+    head = read_net_header(sc.network_path)
     if not re.search(r"<net[\s>]", head):
         raise ConfigError(
             f"{where}: network.file: {sc.network.file} is not a SUMO network (no <net> element); "
             f"build one with `sumo-rl-drive network build`"
         )
-    lefthand = 'lefthand="true"' in head
+    lefthand = is_lefthand(head)
     if lefthand != (sc.network.driving_side == "left"):
         built = "left" if lefthand else "right"
         raise ConfigError(

@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import math
 import tempfile
+import time
 import weakref
 from dataclasses import dataclass
 from pathlib import Path
@@ -198,11 +199,7 @@ class SumoBridge:
         """
         ls = self._need()
         try:
-            if self._subscribed:  # a subscription on a removed vehicle fails the next step
-                ls.vehicle.unsubscribeContext(
-                    EGO_ID, ls.constants.CMD_GET_VEHICLE_VARIABLE, CONTEXT_RANGE_M
-                )
-                self._subscribed = False
+            self._unsubscribe()  # a subscription on a removed vehicle fails the next step
             for vid in ls.vehicle.getIDList():
                 ls.vehicle.remove(vid)
             ls.simulation.clearPending()
@@ -269,6 +266,26 @@ class SumoBridge:
         }
         ego = cars.pop(EGO_ID, None)
         return Snapshot(now, cars, collided, ego if self.sumo_drives_ego else None)
+
+    def raw_steps_per_s(self, steps: int) -> float:
+        """Time ``steps`` bare ``simulationStep`` calls (no ego move, no subscription).
+
+        For benchmarks only: it drops the ego's subscription, so reset() before stepping on.
+        """
+        ls = self._need()
+        self._unsubscribe()
+        t0 = time.perf_counter()
+        for _ in range(steps):
+            ls.simulationStep()
+        return steps / (time.perf_counter() - t0)
+
+    def _unsubscribe(self) -> None:
+        if self._subscribed:
+            ls = self._need()
+            ls.vehicle.unsubscribeContext(
+                EGO_ID, ls.constants.CMD_GET_VEHICLE_VARIABLE, CONTEXT_RANGE_M
+            )
+            self._subscribed = False
 
     def _move_ego(self, x: float, y: float, heading: float) -> None:
         half = self.ego_length / 2  # SUMO positions a vehicle by its front bumper

@@ -17,7 +17,7 @@ from pathlib import Path
 import numpy as np
 
 from sumo_rl_drive.errors import ConfigError
-from sumo_rl_drive.network import RING_EDGES
+from sumo_rl_drive.network import RING_EDGES, is_lefthand, read_net_header
 
 
 @dataclass(frozen=True)
@@ -95,7 +95,7 @@ class RoadGeometry:
             first = str(e).splitlines()[0] if str(e) else ""
             why = f"{type(e).__name__}: {first}"
             raise ConfigError(f"{path}: not a readable SUMO network ({why})") from None
-        lefthand = bool(getattr(net, "_lefthand", False)) or _lefthand_attr(path)
+        lefthand = bool(getattr(net, "_lefthand", False)) or is_lefthand(read_net_header(path))
         pieces: list[tuple[str, bool]] = []  # (edge or internal edge id, is_internal)
         for k, eid in enumerate(RING_EDGES):
             if not net.hasEdge(eid):
@@ -237,9 +237,3 @@ class RoadGeometry:
         hit = (np.abs(denom) > 1e-12) & (t >= 0) & (u >= 0) & (u <= 1)
         t = np.where(hit, t, max_range)
         return np.minimum(t.min(axis=1), max_range)
-
-
-def _lefthand_attr(path: Path) -> bool:
-    with open(path, encoding="utf-8") as f:
-        head = f.read(4096)
-    return 'lefthand="true"' in head

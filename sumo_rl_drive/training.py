@@ -24,6 +24,7 @@ class EnvFactory:
 
     scenario_file: str
     reward: str | dict[str, Any] | None = None  # overrides the scenario's reward if set
+    action_frame: str = "vehicle"  # see HighwayCruiseEnv
 
     def __call__(self, seed: int) -> gymnasium.Env[Any, Any]:
         """A new env; the worker's first ``reset(seed=seed)`` seeds it and starts SUMO."""
@@ -32,7 +33,7 @@ class EnvFactory:
         sc = load_scenario(self.scenario_file)
         if self.reward is not None:
             sc = sc.model_copy(update={"reward": self.reward})
-        return HighwayCruiseEnv(sc)
+        return HighwayCruiseEnv(sc, action_frame=self.action_frame)
 
 
 def versions() -> dict[str, str]:
@@ -83,7 +84,9 @@ def run_training(
     }
     summary = train(
         TrainConfig(
-            env_factory=EnvFactory(str(Path(scenario).resolve()), agent_cfg.training_reward),
+            env_factory=EnvFactory(
+                str(Path(scenario).resolve()), agent_cfg.training_reward, agent_cfg.action_frame
+            ),
             agent=agent_cfg,
             out_dir=out,
             steps=steps,

@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 from pathlib import Path
-from typing import Any
+from typing import Any, Literal
 
 import yaml
 from pydantic import BaseModel, ConfigDict, Field, PositiveInt, ValidationError, field_validator
@@ -76,6 +76,13 @@ class AgentConfig(BaseModel):
         default=None,
         description="Reward the learner trains on (a preset name or an inline spec); null = "
         "the scenario's. Evaluation always scores with the scenario's reward.",
+    )
+
+    action_frame: Literal["vehicle", "road"] = Field(
+        default="vehicle",
+        description="Frame of the policy's lateral action (see HighwayCruiseEnv): 'vehicle' "
+        "(the paper's, a_y = 0 drives straight on) or 'road' (a_y = 0 follows the road's "
+        "curve). Part of the policy: evaluation builds the env with the checkpoint's frame.",
     )
 
     @field_validator("training_reward")

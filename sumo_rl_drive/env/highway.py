@@ -34,6 +34,7 @@ from sumo_rl_drive.vehicle.controller import EgoVehicle
 from sumo_rl_drive.vehicle.model import KinematicBicycle, VehicleState
 
 CAR_WIDTH_M = 1.8  # SUMO's default passenger width, the background cars' [m]
+ACTION_FRAMES = ("vehicle", "road")
 
 
 @lru_cache(maxsize=8)
@@ -52,9 +53,18 @@ class HighwayCruiseEnv(gym.Env[np.ndarray, np.ndarray]):
         scenario: str | Path | Scenario = "routes/highway.yaml",
         render_mode: str | None = None,
         ego_driver: str = "policy",
+        action_frame: str = "vehicle",
     ):
         """``ego_driver="sumo"`` lets SUMO's own models drive the ego (the ``sumo``
-        baseline): actions are ignored and the step is scored with SUMO's motion."""
+        baseline): actions are ignored and the step is scored with SUMO's motion.
+
+        ``action_frame="vehicle"`` (the paper's): ``a_y`` is the lateral acceleration in
+        the ego's frame, so ``a_y = 0`` drives straight on. ``"road"``: the centripetal
+        acceleration of the road at the ego, ``v²·κ``, is added to the scaled ``a_y``, so
+        ``a_y = 0`` follows the road's curve and the policy only steers relative to the
+        lane (a curvature feed-forward, as lateral controllers of real cars have).
+        ``info["accel_y"]`` and the reward see the total.
+        """
         self.scenario = scenario if isinstance(scenario, Scenario) else load_scenario(scenario)
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
             raise ValueError(
@@ -74,6 +84,11 @@ class HighwayCruiseEnv(gym.Env[np.ndarray, np.ndarray]):
         if ego_driver not in ("policy", "sumo"):
             raise ValueError(f"ego_driver {ego_driver!r}: allowed 'policy', 'sumo'")
         self.sumo_drives_ego = ego_driver == "sumo"
+        if action_frame not in ACTION_FRAMES:
+            raise ValueError(f"action_frame {action_frame!r}: allowed {ACTION_FRAMES}")
+        self.action_frame = action_frame
+        self._curvature = self.geometry.curvature_table() if action_frame == "road" else None
+        self._ring_s = 0.0  # the ego's ring coordinate at the last observation [m]
         self.bridge = SumoBridge(
             self.scenario,
             self.geometry,
@@ -124,6 +139,8 @@ class HighwayCruiseEnv(gym.Env[np.ndarray, np.ndarray]):
             snap = self.bridge.step(0.0, 0.0, 0.0)
             a_x, a_y = self._adopt_sumo_ego(snap)
         else:
+            if self._curvature is not None:
+                a_y += self._road_centripetal_accel()
             state = self.ego.step(a_x, a_y, self.dt)
             snap = self.bridge.step(state.x, state.y, state.yaw)
         self._steps += 1
@@ -151,6 +168,7 @@ class HighwayCruiseEnv(gym.Env[np.ndarray, np.ndarray]):
     ) -> tuple[np.ndarray, float, dict[str, Any]]:
         state = self.ego.state
         proj = self.geometry.project(state.x, state.y)
+        self._ring_s = proj.s
         p = self.geometry.lane_offset(proj.d)
         lane = 0 if p < 0 else 1
         near = surroundings(state, self.params.length, lane, snap.cars)
@@ -209,6 +227,15 @@ class HighwayCruiseEnv(gym.Env[np.ndarray, np.ndarray]):
             x, y, car.heading, car.speed, accel=a_x, cg_ratio=prev.cg_ratio
         )
         return a_x, a_y
+
+    def _road_centripetal_accel(self) -> float:
+        """``v²·κ`` of the road at the ego [m/s², + to the left]. (Read further ahead,
+        the turn-in starts early and the car cuts into the inside lane.)"""
+        assert self._curvature is not None
+        s_table, k_table = self._curvature
+        v = self.ego.state.speed
+        k = np.interp(self._ring_s, s_table, k_table, period=self.geometry.length)
+        return v * v * float(k)
 
     def _overlaps(self, state: VehicleState, near: Surroundings, snap: Snapshot) -> bool:
         reach = (self.params.length + CAR_LENGTH_M) / 2 + 1.0

@@ -42,23 +42,25 @@ TRAJECTORY_COLUMNS = [
 Actor = Callable[[np.ndarray, HighwayCruiseEnv], np.ndarray]
 
 
-def make_actor(policy: str, checkpoint: str | None, seed: int) -> Actor:
-    """A function (obs, env) -> action for one of :data:`POLICIES`."""
+def make_actor(policy: str, checkpoint: str | None, seed: int) -> tuple[Actor, str]:
+    """A function (obs, env) -> action for one of :data:`POLICIES`, and the env's action
+    frame it acts in (a checkpoint's own; ``vehicle`` for the baselines)."""
     if policy == "a3c":
         if not checkpoint:
             raise ConfigError("--checkpoint: required with --policy a3c")
         from sumo_rl_drive.a3c.checkpoint import load_policy
 
-        actor, _ = load_policy(checkpoint)
-        return lambda obs, env: actor.act(obs, deterministic=True)
+        actor, meta = load_policy(checkpoint)
+        frame = str(meta["agent"]["action_frame"])
+        return (lambda obs, env: actor.act(obs, deterministic=True)), frame
     if policy == "keep-lane":
         driver = LaneKeepingDriver(lane=0, desired_speed_kmh=110.0)
-        return lambda obs, env: driver.act(env)
+        return (lambda obs, env: driver.act(env)), "vehicle"
     if policy == "random":
         rng = np.random.default_rng(seed)
-        return lambda obs, env: rng.uniform(-1.0, 1.0, size=2).astype(np.float32)
-    if policy == "sumo":
-        return lambda obs, env: np.zeros(2, dtype=np.float32)  # SUMO drives; ignored
+        return (lambda obs, env: rng.uniform(-1.0, 1.0, size=2).astype(np.float32)), "vehicle"
+    if policy == "sumo":  # SUMO drives; the actions are ignored
+        return (lambda obs, env: np.zeros(2, dtype=np.float32)), "vehicle"
     raise ConfigError(f"--policy: {policy!r} unknown; allowed: {', '.join(POLICIES)}")
 
 
@@ -74,8 +76,10 @@ def evaluate(
     if episodes < 1:
         raise ConfigError(f"--episodes: {episodes} must be >= 1")
     sc = load_scenario(scenario_file)
-    act = make_actor(policy, checkpoint, seed)
-    env = HighwayCruiseEnv(sc, ego_driver="sumo" if policy == "sumo" else "policy")
+    act, frame = make_actor(policy, checkpoint, seed)
+    env = HighwayCruiseEnv(
+        sc, ego_driver="sumo" if policy == "sumo" else "policy", action_frame=frame
+    )
     out_dir.mkdir(parents=True, exist_ok=True)
     stale = (
         "evaluation.csv",
@@ -94,7 +98,7 @@ def evaluate(
         ):
             for k in range(episodes):
                 if policy == "random":  # episode k's actions depend only on seed + k
-                    act = make_actor(policy, None, seed + k)
+                    act, _ = make_actor(policy, None, seed + k)
                 ego, cars = _run_episode(env, act, seed + k, k, traj_log)
                 row = {"policy": policy, "episode": k, "seed": seed + k}
                 row.update(episode_metrics(ego, cars, env.dt, env.geometry.length))
@@ -105,6 +109,7 @@ def evaluate(
     meta = {
         "policy": policy,
         "checkpoint": checkpoint,
+        "action_frame": frame,
         "scenario": str(Path(scenario_file).resolve()),
         "network": str(sc.network_path),
         "ring_length_m": env.geometry.length,

@@ -62,6 +62,12 @@ class RoadGeometry:
         )
         self.seg_dir = self.seg_vec / self.seg_len[:, None]
         self.seg_heading = np.arctan2(self.seg_dir[:, 1], self.seg_dir[:, 0])
+        # Half the turn at each segment's start and end vertex: the road heading runs
+        # linearly from one vertex tangent to the next (exact on a polygonal circle), so
+        # it does not jump by whole chord angles at the vertices.
+        turn = np.angle(np.exp(1j * (self.seg_heading - np.roll(self.seg_heading, 1))))
+        self._half_turn_in = turn / 2
+        self._half_turn_out = np.roll(turn, -1) / 2
         self.cum_s = np.concatenate([[0.0], np.cumsum(self.seg_len)[:-1]])
         self.length = float(self.seg_len.sum())  # centreline length [m]
         self.lane_width = lane_width
@@ -153,7 +159,7 @@ class RoadGeometry:
         cross = self.seg_dir[i, 0] * ry[i] - self.seg_dir[i, 1] * rx[i]
         dist = math.hypot(px[i], py[i])
         s = float((self.cum_s[i] + t[i] * self.seg_len[i]) % self.length)
-        return Projection(s, math.copysign(dist, cross), float(self.seg_heading[i]))
+        return Projection(s, math.copysign(dist, cross), self._heading(i, float(t[i])))
 
     def point_at(self, s: float, d: float = 0.0) -> tuple[float, float, float]:
         """World (x, y, road heading) at ring coordinate ``s`` and lateral offset ``d``."""
@@ -163,7 +169,13 @@ class RoadGeometry:
         ux, uy = self.seg_dir[i]
         x = self.centre[i, 0] + ux * along - uy * d
         y = self.centre[i, 1] + uy * along + ux * d
-        return float(x), float(y), float(self.seg_heading[i])
+        return float(x), float(y), self._heading(i, along / self.seg_len[i])
+
+    def _heading(self, i: int, t: float) -> float:
+        """Road heading at fraction ``t`` along segment ``i`` [rad]."""
+        return float(
+            self.seg_heading[i] - self._half_turn_in[i] * (1.0 - t) + self._half_turn_out[i] * t
+        )
 
     def curvature(self, s: float, half_window: float = 15.0) -> float:
         """Signed road curvature at ``s`` (+ turning left) [1/m].
@@ -181,6 +193,23 @@ class RoadGeometry:
             * math.hypot(cx - ax, cy - ay)
         )
         return 2.0 * cross / sides if sides > 0 else 0.0
+
+    def curvature_table(
+        self, spacing: float = 1.0, half_window: float = 5.0
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """``(s, curvature)`` [m, 1/m] every ``spacing`` around the ring, for lookups with
+        ``np.interp(..., period=length)``: the change of the road heading (see
+        :meth:`point_at`) over ``s ± half_window``, divided by the window. Exact on the
+        polygonal circles; at a straight-curve joint it ramps over twice the window."""
+        n = max(int(math.ceil(self.length / spacing)), 3)
+        s = np.arange(n) * (self.length / n)
+
+        def heading(at: np.ndarray) -> np.ndarray:
+            return np.unwrap([self.point_at(float(v))[2] for v in at])
+
+        turned = heading(s + half_window) - heading(s - half_window)
+        turned = np.angle(np.exp(1j * turned))  # the window's own turn, never a full lap
+        return s, turned / (2 * half_window)
 
     def lane_offset(self, d: float) -> float:
         """Side-normalised track position p: -1/+1 at the traveling/passing-side edge."""

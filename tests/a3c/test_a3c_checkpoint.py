@@ -145,3 +145,15 @@ def test_load_policy_acts_with_the_mean(tmp_path: Path) -> None:
     assert not np.allclose(batch[0], action)
     with pytest.raises(ValueError, match="features"):
         policy.act(np.zeros(5, dtype=np.float32))
+
+
+@pytest.mark.parametrize("frame", ["vehicle", "road"])
+def test_evaluation_acts_in_the_checkpoints_action_frame(tmp_path: Path, frame: str) -> None:
+    from sumo_rl_drive.evaluation.evaluate import make_actor
+
+    path = tmp_path / "checkpoint.pt"
+    agent = AGENT.model_copy(update={"action_frame": frame})
+    save_checkpoint(path, _shared(0, agent), agent, 3, 2, PROGRESS, seed=9, worker_launches=())
+    act, used = make_actor("a3c", str(path), seed=0)
+    assert used == frame
+    assert act(np.zeros(3, np.float32), None).shape == (2,)  # type: ignore[arg-type]

@@ -56,6 +56,7 @@ def test_config_is_frozen() -> None:
         ("lr_actor: fast\n", "lr_actor", "valid number"),
         ("hidden_sizes: [500, -1]\n", "hidden_sizes.1", "greater than 0"),
         ("learning_rate: 0.1\n", "learning_rate", "allowed: hidden_sizes"),
+        ("action_frame: world\n", "action_frame", "'vehicle' or 'road'"),
     ],
 )
 def test_bad_field_names_file_field_and_what_is_allowed(

@@ -301,6 +301,31 @@ def test_truncation_after_a_long_lane_keeping_run(make):
 # ---------------------------------------------------------------------------- actions
 
 
+@pytest.mark.parametrize("frame", ["vehicle", "road"])
+def test_action_frame_on_the_east_curve(make, frame):
+    """Zero action from 56 m before the east curve at 100 km/h, for 8 s: in the car's
+    frame it drives straight on and leaves the road in the curve; in the road's frame
+    the env adds v²/R to a_y and the car follows the curve."""
+    env = make(fixed_start(position_m=200.0), action_frame=frame)
+    env.reset(seed=0)
+    for _ in range(80):
+        obs, reward, term, trunc, info = env.step(np.zeros(2, np.float32))
+        if term:
+            break
+    if frame == "vehicle":
+        assert term and info["offroad"] and info["accel_y"] == 0.0
+    else:
+        assert not term, info
+        assert 320.0 < info["ring_s"] < 500.0  # well into the curve
+        v = info["speed_kmh"] / 3.6
+        assert info["accel_y"] == pytest.approx(v * v / 200.0, rel=0.05)
+
+
+def test_unknown_action_frame_is_a_value_error(make):
+    with pytest.raises(ValueError, match="action_frame"):
+        make(action_frame="world")
+
+
 @pytest.mark.parametrize("bad", [[math.nan, 0.0], [0.0, math.inf], [-math.inf, 1.0]])
 def test_non_finite_action_is_a_value_error(make, bad):
     env = make(fixed_start())

@@ -109,7 +109,9 @@ def test_project_on_the_east_curve(left_geometry, phi, delta):
     # the polygon (64 chords per semicircle) lies up to 200·(1 - cos(π/128)) = 0.06 m inside
     assert p.d == pytest.approx(-delta, abs=0.1)
     assert p.s == pytest.approx(STRAIGHT - x0 + R * (phi + math.pi / 2), abs=0.2)
-    assert p.road_heading == pytest.approx(phi + math.pi / 2, abs=math.pi / 64)
+    # the heading runs linearly between vertex tangents: exact on the polygon's circle,
+    # up to the projection's foot being off the true arc by the 0.06 m sagitta
+    assert p.road_heading == pytest.approx(phi + math.pi / 2, abs=2e-3)
 
 
 def test_project_on_the_west_curve(left_geometry):
@@ -323,3 +325,29 @@ def test_curvature_is_zero_on_straights_and_one_over_r_on_curves(left_geometry):
     mid_curves = [g.curvature(s) for s in np.arange(300.0, 840.0, 3.7)]
     assert all(k == pytest.approx(1 / R, rel=0.12) for k in mid_curves)
     assert np.mean(mid_curves) == pytest.approx(1 / R, rel=0.02)
+
+
+def test_road_heading_has_no_jumps_at_the_vertices(left_geometry):
+    """Along the east curve the heading grows at 1/R per metre, without chord steps."""
+    g = left_geometry
+    ss = np.arange(300.0, 840.0, 0.5)
+    headings = np.unwrap([g.point_at(float(s))[2] for s in ss])
+    assert np.diff(headings) == pytest.approx(0.5 / R, rel=0.05)
+
+
+def test_curvature_table_is_one_over_r_on_curves_and_ramps_at_the_joints(left_geometry):
+    g = left_geometry
+    s, k = g.curvature_table()
+    assert s[0] == 0.0 and s[-1] < g.length and np.all(np.diff(s) <= 1.0 + 1e-9)
+
+    def at(v: float) -> float:
+        return float(np.interp(v, s, k, period=g.length))
+
+    x0 = g.point_at(0.0)[0]
+    curve_start = STRAIGHT - x0  # s of the east curve's start
+    assert at(100.0) == pytest.approx(0.0, abs=1e-9)  # south straight
+    assert at(curve_start - 6.0) == pytest.approx(0.0, abs=1e-9)  # before the ramp
+    assert 0.0 < at(curve_start) < 1 / R  # on the ramp
+    mid = k[(s > curve_start + 15.0) & (s < curve_start + math.pi * R - 15.0)]
+    assert mid == pytest.approx(1 / R, rel=0.02)  # no 12 % chord pattern as in curvature()
+    assert at(g.length - 1e-6) == pytest.approx(at(0.0), abs=1e-6)  # closed

@@ -1,0 +1,25 @@
+"""The workers' env factory applies the agent file's training reward and action frame."""
+
+from __future__ import annotations
+
+import pickle
+
+from conftest import ROOT
+
+from sumo_rl_drive.reward import load_reward
+from sumo_rl_drive.training import EnvFactory
+
+SCENARIO = str(ROOT / "routes" / "highway.yaml")
+
+
+def test_defaults_are_the_scenarios_reward_and_the_vehicle_frame() -> None:
+    env = EnvFactory(SCENARIO)(seed=0)  # SUMO starts only on the first reset
+    assert env.action_frame == "vehicle"
+    assert env.reward_spec.to_dict() == load_reward("highway-paper").to_dict()
+
+
+def test_overrides_survive_pickling_for_spawned_workers() -> None:
+    factory = pickle.loads(pickle.dumps(EnvFactory(SCENARIO, "highway-edge-margin", "road")))
+    env = factory(seed=0)
+    assert env.action_frame == "road"
+    assert env.reward_spec.to_dict() == load_reward("highway-edge-margin").to_dict()

@@ -67,7 +67,7 @@ class EpisodeDone(NamedTuple):
 
 
 class WorkerExit(NamedTuple):
-    """A worker stopped normally; ``peak_rss_kb`` is its ``ru_maxrss`` [KiB] (-1 unknown)."""
+    """A worker stopped normally; ``peak_rss_kb`` is its own peak RSS [KiB] (-1 unknown)."""
 
     slot: int
     peak_rss_kb: int
@@ -308,12 +308,24 @@ class _Episode:
 
 
 def peak_rss_kb() -> int:
-    """This process's peak resident set size [KiB], or -1 where ``resource`` is missing."""
+    """This process's own peak resident set size [KiB], -1 if unknown.
+
+    Linux: ``VmHWM`` of ``/proc/self/status``. Not ``ru_maxrss``: across the fork+exec of
+    a spawned process the kernel keeps the parent's peak in it, so every worker would
+    report at least the trainer's RSS at the time it was started.
+    """
+    try:
+        with open("/proc/self/status", encoding="ascii") as f:
+            for line in f:
+                if line.startswith("VmHWM:"):
+                    return int(line.split()[1])
+    except OSError:
+        pass
     try:
         import resource
     except ImportError:  # not on POSIX
         return -1
-    return int(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss)
+    return int(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss)  # may include the parent's
 
 
 def run_worker(

@@ -27,6 +27,7 @@ from sumo_rl_drive.a3c.worker import (
     WorkerPool,
     WorkerSpec,
     derive_seed,
+    peak_rss_kb,
     reserve_step,
 )
 
@@ -187,3 +188,17 @@ def test_lock_held_by_a_killed_worker_is_released(capfd: pytest.CaptureFixture[s
     assert "held the step counter's lock" in capfd.readouterr().err
     pool._unstick_counter()  # a free lock is left alone
     assert reserve_step(counter, 5) == 2
+
+
+def test_peak_rss_of_a_spawned_process_is_its_own() -> None:
+    """A worker spawned by a trainer holding 300 MiB reports its own peak, not the
+    trainer's (ru_maxrss would report at least 300 MiB here)."""
+    import multiprocessing
+    from concurrent.futures import ProcessPoolExecutor
+
+    ballast = np.ones(300 * 1024 * 1024, dtype=np.uint8)  # written, so resident
+    with ProcessPoolExecutor(1, mp_context=multiprocessing.get_context("spawn")) as pool:
+        child_kb = pool.submit(peak_rss_kb).result(timeout=60)
+    # the child imports torch like the parent did, but holds no ballast
+    assert 0 < child_kb < peak_rss_kb() - 250 * 1024
+    assert ballast[-1] == 1

@@ -2,6 +2,7 @@
 # "chosen here"; every field is documented in sumo_rl_drive/a3c/config.py (AgentConfig).
 hidden_sizes: [500, 500]   # input -> 500 -> 500 -> output, ReLU, separate actor and critic
 variance_offset: 0.04      # added to softplus(.) for the action variance
+initial_variance: null     # chosen here: the fresh policy's variance is softplus(0) + 0.04
 gamma: 0.99                # discount rate
 t_max: 40                  # steps per rollout before an update
 lr_actor: 1.0e-4           # SharedRMSProp learning rate of the actor

@@ -5,8 +5,12 @@
 # vehicle frame, a_y = 0 leaves the 200 m curves within ~1.5 s; in the road frame it
 # stays on the road for 8-20 s. Evaluation builds the env with the checkpoint's frame
 # and scores with the scenario's reward (highway-paper).
+# The fresh policy explores with sigma 0.3 instead of 0.86: with mean 0 and sigma 0.86
+# the car leaves the road after 2.8 s on average (8 episodes, road frame), with 0.3
+# after 6.3 s, so the first episodes see more of the road.
 hidden_sizes: [500, 500]
 variance_offset: 0.04
+initial_variance: 0.09      # sigma 0.3 at the start instead of 0.86 (see above)
 gamma: 0.99
 t_max: 40
 lr_actor: 2.0e-4

@@ -6,7 +6,15 @@ from pathlib import Path
 from typing import Any, Literal
 
 import yaml
-from pydantic import BaseModel, ConfigDict, Field, PositiveInt, ValidationError, field_validator
+from pydantic import (
+    BaseModel,
+    ConfigDict,
+    Field,
+    PositiveInt,
+    ValidationError,
+    field_validator,
+    model_validator,
+)
 
 from sumo_rl_drive.errors import ConfigError
 
@@ -33,6 +41,13 @@ class AgentConfig(BaseModel):
         gt=0.0,
         description="Added to softplus(.) to get the Gaussian's variance (sigma^2, not "
         "sigma); keeps exploration alive. sigma >= sqrt(0.04) = 0.2 in action units.",
+    )
+    initial_variance: float | None = Field(
+        default=None,
+        gt=0.0,
+        description="Variance of the fresh policy (its variance head's bias is set so that "
+        "softplus(bias) + variance_offset equals it); must exceed variance_offset. null = "
+        "softplus(0) + variance_offset (~0.73, sigma ~0.86 in action units).",
     )
     gamma: float = Field(default=0.99, gt=0.0, lt=1.0, description="Discount factor [1].")
     t_max: int = Field(
@@ -84,6 +99,15 @@ class AgentConfig(BaseModel):
         "(the paper's, a_y = 0 drives straight on) or 'road' (a_y = 0 follows the road's "
         "curve). Part of the policy: evaluation builds the env with the checkpoint's frame.",
     )
+
+    @model_validator(mode="after")
+    def _initial_variance_above_offset(self) -> AgentConfig:
+        if self.initial_variance is not None and self.initial_variance <= self.variance_offset:
+            raise ValueError(
+                f"initial_variance {self.initial_variance} must exceed variance_offset "
+                f"{self.variance_offset}"
+            )
+        return self
 
     @field_validator("training_reward")
     @classmethod

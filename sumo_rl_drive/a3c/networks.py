@@ -77,6 +77,10 @@ class Critic(nn.Module):
 def build_models(obs_size: int, action_size: int, agent: AgentConfig) -> tuple[Actor, Critic]:
     """A fresh (actor, critic) pair for the given sizes and hyperparameters."""
     actor = Actor(obs_size, action_size, agent.hidden_sizes, agent.variance_offset)
+    if agent.initial_variance is not None:
+        excess = agent.initial_variance - agent.variance_offset  # > 0 (validated)
+        with torch.no_grad():  # softplus(b) = excess  <=>  b = log(exp(excess) - 1)
+            actor.var_head.bias.fill_(math.log(math.expm1(excess)))
     critic = Critic(obs_size, agent.hidden_sizes)
     return actor, critic
 

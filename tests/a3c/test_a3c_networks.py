@@ -44,3 +44,22 @@ def test_gaussian_sigma_is_sqrt_variance() -> None:
     assert float(dist.stddev) == 0.5
     expected = -0.5 * math.log(2 * math.pi * 0.25) - (0.6 - 0.1) ** 2 / (2 * 0.25)
     assert float(dist.log_prob(torch.tensor([0.6]))) == torch.tensor(expected).item()
+
+
+def test_initial_variance_sets_the_fresh_policys_variance() -> None:
+    torch.manual_seed(0)
+    actor, _ = build_models(54, 2, AgentConfig(initial_variance=0.09))
+    _, var = actor(torch.randn(64, 54))
+    # the head's weights start at 0.1x the default init, so var stays near its bias value
+    assert torch.allclose(var, torch.full_like(var, 0.09), atol=0.01)
+    _, default_var = build_models(54, 2, AgentConfig())[0](torch.randn(64, 54))
+    assert torch.allclose(default_var, torch.full_like(var, F.softplus(torch.tensor(0.0)) + 0.04),
+                          atol=0.05)  # fmt: skip
+
+
+def test_initial_variance_must_exceed_the_offset() -> None:
+    import pytest
+    from pydantic import ValidationError
+
+    with pytest.raises(ValidationError, match="must exceed variance_offset"):
+        AgentConfig(initial_variance=0.04)

@@ -2,7 +2,9 @@
 
 Machines are noisy, so every figure is printed next to a baseline measured in the same
 process a moment before: raw SUMO (``simulationStep`` only, same network and traffic),
-then the env with random actions, their ratio, and the reset time.
+then the env with random actions, their ratio, and the reset time; and the libsumo floor,
+the env's own ego poses replayed through the calls every co-simulation step must make
+(write the pose, step, read the subscription), which bounds what the env can reach.
 """
 
 from __future__ import annotations
@@ -19,7 +21,8 @@ from sumo_rl_drive.scenario import load_scenario
 
 
 def measure_env(scenario_file: str | Path, steps: int, seed: int) -> dict[str, Any]:
-    """Raw SUMO steps/s, env steps/s (random actions), their ratio, reset time."""
+    """Raw SUMO steps/s, env steps/s (random actions), their ratio, reset time, and the
+    floor: the env's own ego poses replayed through the bridge's libsumo calls alone."""
     sc = load_scenario(scenario_file)
     env = HighwayCruiseEnv(sc)
     try:
@@ -30,27 +33,44 @@ def measure_env(scenario_file: str | Path, steps: int, seed: int) -> dict[str, A
         rng = np.random.default_rng(seed)
         env.reset(seed=seed)
         step_time = reset_time = 0.0
-        resets = done = 0
+        episodes: list[list[tuple[float, float, float]]] = [[]]
+        done = 0
         while done < steps:
             action = rng.uniform(-1, 1, size=2).astype(np.float32)
             t0 = time.perf_counter()
             _, _, term, trunc, _ = env.step(action)
             step_time += time.perf_counter() - t0
             done += 1
+            st = env.ego.state
+            episodes[-1].append((st.x, st.y, st.yaw))
             if term or trunc:
                 t0 = time.perf_counter()
                 env.reset()
                 reset_time += time.perf_counter() - t0
-                resets += 1
+                episodes.append([])
         env_rate = steps / step_time
+
+        # Same seed, same resets: the same traffic meets the same ego poses, minus the
+        # env's Python side (controller, observation, reward, result conversion).
+        env.reset(seed=seed)
+        floor_time = 0.0
+        for k, poses in enumerate(episodes):
+            if k:
+                env.reset()
+            floor_time += env.bridge.replay_seconds(poses)
+        floor = steps / floor_time
     finally:
         env.close()
+    resets = len(episodes) - 1
     return {
         "scenario": str(scenario_file),
         "cars": cars,
         "raw_sumo_steps_per_s": round(raw, 1),
+        "libsumo_floor_steps_per_s": round(floor, 1),
         "env_steps_per_s": round(env_rate, 1),
         "env_over_raw": round(env_rate / raw, 3),
+        "floor_over_raw": round(floor / raw, 3),
+        "env_over_floor": round(env_rate / floor, 3),
         "resets": resets,
         "reset_ms": round(1000 * reset_time / max(resets, 1), 2),
     }
@@ -61,8 +81,14 @@ def bench_env(scenario_file: str, steps: int, seed: int) -> int:
     r = measure_env(scenario_file, steps, seed)
     print(f"scenario            {r['scenario']} ({r['cars']} background cars at the first reset)")
     print(f"raw SUMO            {r['raw_sumo_steps_per_s']:10.1f} steps/s (simulationStep only)")
+    print(
+        f"libsumo floor       {r['libsumo_floor_steps_per_s']:10.1f} steps/s (the env's ego "
+        "poses through moveToXY + simulationStep + subscription read only)"
+    )
     print(f"env, random actions {r['env_steps_per_s']:10.1f} steps/s")
     print(f"ratio env / raw     {r['env_over_raw']:10.3f}  (target >= 0.75)")
+    print(f"ratio floor / raw   {r['floor_over_raw']:10.3f}  (the best any such env can do)")
+    print(f"ratio env / floor   {r['env_over_floor']:10.3f}")
     print(
         f"reset               {r['reset_ms']:10.2f} ms mean over {r['resets']} resets "
         "(target <= 50)"

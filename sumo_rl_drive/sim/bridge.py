@@ -279,6 +279,24 @@ class SumoBridge:
             ls.simulationStep()
         return steps / (time.perf_counter() - t0)
 
+    def replay_seconds(self, poses: list[tuple[float, float, float]]) -> float:
+        """Time the libsumo calls of :meth:`step` alone for each ego pose (centre [m],
+        heading [rad]): write the pose, advance, read the collision list and the
+        subscription; no conversion of the results. For benchmarks: the least time a
+        step that writes the ego with ``moveToXY`` and reads a context subscription costs.
+        """
+        ls = self._need()
+        move, advance = self._move_ego, ls.simulationStep
+        colliding = ls.simulation.getCollidingVehiclesIDList
+        results = ls.vehicle.getContextSubscriptionResults
+        t0 = time.perf_counter()
+        for x, y, heading in poses:
+            move(x, y, heading)
+            advance()
+            colliding()
+            results(EGO_ID)
+        return time.perf_counter() - t0
+
     def _unsubscribe(self) -> None:
         if self._subscribed:
             ls = self._need()

@@ -1,0 +1,26 @@
+"""``sumo-rl-drive bench`` (env side): the figures come from real runs and fit together."""
+
+from __future__ import annotations
+
+import pytest
+from conftest import ROUTES
+
+from sumo_rl_drive.bench import measure_env
+
+pytestmark = pytest.mark.sumo
+
+
+def test_env_bench_figures() -> None:
+    r = measure_env(ROUTES / "highway.yaml", steps=300, seed=0)
+    raw, floor, env = (
+        r["raw_sumo_steps_per_s"],
+        r["libsumo_floor_steps_per_s"],
+        r["env_steps_per_s"],
+    )
+    assert r["cars"] > 0 and r["resets"] >= 1  # random actions end episodes within 300 steps
+    assert raw > 0 and floor > 0 and env > 0
+    assert env < floor  # the env makes the floor's calls and more
+    assert r["env_over_raw"] == pytest.approx(env / raw, abs=1e-3)
+    assert r["floor_over_raw"] == pytest.approx(floor / raw, abs=1e-3)
+    assert r["env_over_floor"] == pytest.approx(env / floor, abs=1e-3)
+    assert 0 < r["reset_ms"] < 1000

@@ -77,6 +77,7 @@ class HighwayCruiseEnv(gym.Env[np.ndarray, np.ndarray]):
         self.ego = EgoVehicle(KinematicBicycle(self.params))
         scale = self.scenario.ego.action_scale
         self.action_scale = np.array([scale.accel_x, scale.accel_y])  # [m/s²]
+        self._scale_x, self._scale_y = float(scale.accel_x), float(scale.accel_y)
         self.dt = self.scenario.episode.step_length_s
         self.max_steps = self.scenario.episode.max_steps
         self.action_space = gym.spaces.Box(-1.0, 1.0, shape=(2,), dtype=np.float32)
@@ -132,9 +133,11 @@ class HighwayCruiseEnv(gym.Env[np.ndarray, np.ndarray]):
         act = np.asarray(action, dtype=float).reshape(-1)
         if act.shape != (2,):
             raise ValueError(f"action must have shape (2,), got {np.shape(action)}")
-        if not np.all(np.isfinite(act)):
-            raise ValueError(f"action must be finite, got {act.tolist()}")
-        a_x, a_y = (np.clip(act, -1.0, 1.0) * self.action_scale).tolist()
+        u_x, u_y = act.tolist()
+        if not (math.isfinite(u_x) and math.isfinite(u_y)):
+            raise ValueError(f"action must be finite, got {[u_x, u_y]}")
+        a_x = min(max(u_x, -1.0), 1.0) * self._scale_x  # clipped to [-1, 1], then [m/s²]
+        a_y = min(max(u_y, -1.0), 1.0) * self._scale_y
         if self.sumo_drives_ego:
             snap = self.bridge.step(0.0, 0.0, 0.0)
             a_x, a_y = self._adopt_sumo_ego(snap)
@@ -167,7 +170,8 @@ class HighwayCruiseEnv(gym.Env[np.ndarray, np.ndarray]):
         self, snap: Snapshot, a_x: float, a_y: float
     ) -> tuple[np.ndarray, float, dict[str, Any]]:
         state = self.ego.state
-        proj = self.geometry.project(state.x, state.y)
+        # after the first step the car is within a few metres of where it was
+        proj = self.geometry.project(state.x, state.y, self._ring_s if self._steps else None)
         self._ring_s = proj.s
         p = self.geometry.lane_offset(proj.d)
         lane = 0 if p < 0 else 1

@@ -38,7 +38,7 @@ class StepData:
     lane_offset: float
     heading_error: float  # ego heading minus road direction [rad]
     accel_x: float  # actor output, scaled [m/s²]
-    accel_y: float  # actor output, scaled [m/s²]
+    accel_y: float  # actor output, scaled, plus v²·κ in the env's road action frame [m/s²]
     prev_accel_x: float  # previous step's accel_x [m/s²] (0 at episode start)
     prev_accel_y: float  # [m/s²]
     dt: float  # step length [s]
@@ -109,7 +109,12 @@ ITEMS: dict[str, Item] = {
         ),
         Item("heading_error", "ego heading minus road direction", "rad", lambda d: d.heading_error),
         Item("accel_x", "actor's longitudinal acceleration output", "m/s²", lambda d: d.accel_x),
-        Item("accel_y", "actor's lateral acceleration output", "m/s²", lambda d: d.accel_y),
+        Item(
+            "accel_y",
+            "lateral acceleration asked of the controller (actor output, + v²κ in the road frame)",
+            "m/s²",
+            lambda d: d.accel_y,
+        ),
         Item(
             "jerk_x",
             "change of accel_x per second",

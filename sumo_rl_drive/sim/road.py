@@ -79,13 +79,23 @@ class RoadGeometry:
         self.lane_shapes = lane_shapes
         self.edges = [self._offset(+self.half_width), self._offset(-self.half_width)]
         # Edge segment k of both road edges runs beside centreline segment k.
-        self._edge_p = np.stack(self.edges)  # (2, N, 2)
-        self._edge_q = np.stack([np.roll(e, -1, axis=0) for e in self.edges])
         n = len(self.centre)
+        self._n = n
+        # plain-float copies for the scalar paths (numpy scalars are slow one by one)
+        self._centre_list = self.centre.tolist()
+        self._seg_dir_list = self.seg_dir.tolist()
+        self._seg_vec_list = self.seg_vec.tolist()
+        self._seg_len_list = self.seg_len.tolist()
+        self._cum_s_list = self.cum_s.tolist()
         self._cum_ext = np.concatenate(
             [self.cum_s - self.length, self.cum_s, self.cum_s + self.length]
         )
-        self._n = n
+        # Edge segment k of both road edges (start, vector) beside centreline segment k,
+        # repeated over three laps like _cum_ext, so a ray window is one contiguous slice.
+        start = np.stack(self.edges)  # (2, N, 2)
+        vec = np.roll(start, -1, axis=1) - start
+        self._edge_px, self._edge_py = (np.tile(start[..., j], (1, 3)) for j in (0, 1))
+        self._edge_ex, self._edge_ey = (np.tile(vec[..., j], (1, 3)) for j in (0, 1))
 
     # ------------------------------------------------------------------ building
     @classmethod
@@ -148,18 +158,58 @@ class RoadGeometry:
         return self.centre + normal * (d / cos_half)[:, None]
 
     # ------------------------------------------------------------------ queries
-    def project(self, x: float, y: float) -> Projection:
-        """Ring coordinates of the world point (x, y) [m]."""
+    def project(self, x: float, y: float, near_s: float | None = None) -> Projection:
+        """Ring coordinates of the world point (x, y) [m].
+
+        ``near_s``, a ring coordinate the point is known to be close to (e.g. the car's at
+        the last step), lets a search of the few segments around it stand in for the
+        search of all of them; the answer is the same, and the full search runs whenever
+        the nearest segment found lies at the edge of that neighbourhood.
+        """
+        if near_s is not None:
+            local = self._project_near(x, y, near_s)
+            if local is not None:
+                return local
         rx = x - self.centre[:, 0]
         ry = y - self.centre[:, 1]
         t = np.clip((rx * self.seg_dir[:, 0] + ry * self.seg_dir[:, 1]) / self.seg_len, 0.0, 1.0)
         px = rx - t * self.seg_vec[:, 0]
         py = ry - t * self.seg_vec[:, 1]
         i = int(np.argmin(px * px + py * py))
-        cross = self.seg_dir[i, 0] * ry[i] - self.seg_dir[i, 1] * rx[i]
-        dist = math.hypot(px[i], py[i])
-        s = float((self.cum_s[i] + t[i] * self.seg_len[i]) % self.length)
-        return Projection(s, math.copysign(dist, cross), self._heading(i, float(t[i])))
+        return self._projection(i, float(rx[i]), float(ry[i]), float(t[i]))
+
+    def _project_near(self, x: float, y: float, near_s: float) -> Projection | None:
+        """:meth:`project` over the segments within two of ``near_s``'s; None if the
+        nearest of them is an outer one (the true nearest may lie beyond)."""
+        k = int(np.searchsorted(self.cum_s, near_s % self.length, side="right")) - 1
+        n = self._n
+        best: tuple[float, int, float, float, float] | None = None
+        for i in sorted((k + j) % n for j in range(-2, 3)):  # ties go to the lower index
+            ux, uy = self._seg_dir_list[i]
+            rx, ry = x - self._centre_list[i][0], y - self._centre_list[i][1]
+            seg_len = self._seg_len_list[i]
+            t = (rx * ux + ry * uy) / seg_len
+            t = 0.0 if t < 0.0 else (1.0 if t > 1.0 else t)
+            vx, vy = self._seg_vec_list[i]
+            px, py = rx - t * vx, ry - t * vy
+            dist2 = px * px + py * py
+            if best is None or dist2 < best[0]:
+                best = (dist2, i, rx, ry, t)
+        assert best is not None
+        _, i, rx, ry, t = best
+        if (i - k) % n in (2, n - 2):  # an outer segment: look everywhere
+            return None
+        return self._projection(i, rx, ry, t)
+
+    def _projection(self, i: int, rx: float, ry: float, t: float) -> Projection:
+        """The projection onto segment ``i`` at fraction ``t`` of a point at (rx, ry) from
+        the segment's start."""
+        ux, uy = self._seg_dir_list[i]
+        vx, vy = self._seg_vec_list[i]
+        cross = ux * ry - uy * rx
+        dist = math.hypot(rx - t * vx, ry - t * vy)
+        s = (self._cum_s_list[i] + t * self._seg_len_list[i]) % self.length
+        return Projection(s, math.copysign(dist, cross), self._heading(i, t))
 
     def point_at(self, s: float, d: float = 0.0) -> tuple[float, float, float]:
         """World (x, y, road heading) at ring coordinate ``s`` and lateral offset ``d``."""
@@ -248,21 +298,23 @@ class RoadGeometry:
         With the point's ring coordinate ``s``, only the road edges from ``s - max_range/4``
         to ``s + max_range`` are searched (rays look forward; this is 3-5x faster).
         """
-        ang = yaw + angles
-        ux, uy = np.cos(ang)[:, None], np.sin(ang)[:, None]  # (R, 1)
         if s is None:
-            p, q = self._edge_p.reshape(-1, 2), self._edge_q.reshape(-1, 2)
+            lo, hi = self._n, 2 * self._n  # the middle lap: every segment once
         else:
             lo = int(np.searchsorted(self._cum_ext, s - max_range / 4)) - 1
             hi = int(np.searchsorted(self._cum_ext, s + max_range)) + 1
-            idx = np.arange(lo, hi) % self._n
-            p, q = self._edge_p[:, idx].reshape(-1, 2), self._edge_q[:, idx].reshape(-1, 2)
-        ex, ey = (q - p).T  # segment vectors (M,)
-        ox, oy = p[:, 0] - x, p[:, 1] - y
+        ex = self._edge_ex[:, lo:hi].ravel()  # segment vectors (M,)
+        ey = self._edge_ey[:, lo:hi].ravel()
+        ox = (self._edge_px[:, lo:hi] - x).ravel()  # segment starts from the point (M,)
+        oy = (self._edge_py[:, lo:hi] - y).ravel()
+        ang = yaw + angles
+        ux, uy = np.cos(ang)[:, None], np.sin(ang)[:, None]  # (R, 1)
+        # ray p + t·u meets segment o + u'·e where t = (o × e)/(u × e), u' = (o × u)/(u × e)
         denom = ux * ey - uy * ex  # (R, M)
-        with np.errstate(divide="ignore", invalid="ignore"):
-            t = (ox * ey - oy * ex) / denom
-            u = (ox * uy - oy * ux) / denom
-        hit = (np.abs(denom) > 1e-12) & (t >= 0) & (u >= 0) & (u <= 1)
-        t = np.where(hit, t, max_range)
+        parallel = np.abs(denom) <= 1e-12
+        denom[parallel] = 1.0
+        t = (ox * ey - oy * ex) / denom
+        along = (ox * uy - oy * ux) / denom
+        miss = parallel | (t < 0) | (along < 0) | (along > 1)
+        t[miss] = max_range
         return np.minimum(t.min(axis=1), max_range)

@@ -351,3 +351,17 @@ def test_curvature_table_is_one_over_r_on_curves_and_ramps_at_the_joints(left_ge
     mid = k[(s > curve_start + 15.0) & (s < curve_start + math.pi * R - 15.0)]
     assert mid == pytest.approx(1 / R, rel=0.02)  # no 12 % chord pattern as in curvature()
     assert at(g.length - 1e-6) == pytest.approx(at(0.0), abs=1e-6)  # closed
+
+
+@settings(max_examples=300, deadline=None, database=None)
+@given(
+    s=st.floats(0.0, 1769.8),
+    d=st.floats(-6.0, 6.0),
+    off=st.one_of(st.floats(-5.0, 5.0), st.floats(300.0, 1400.0)),
+)
+def test_project_near_a_hint_equals_the_full_search(left_geometry, s, d, off):
+    """A hint a few metres off gives the same projection; one far away (a stale hint
+    after a reset) falls back to the full search and still gives the same answer."""
+    g = left_geometry
+    x, y, _ = g.point_at(s, d)
+    assert g.project(x, y, near_s=s + off) == g.project(x, y)

@@ -19,6 +19,10 @@ import numpy as np
 from sumo_rl_drive.errors import ConfigError
 from sumo_rl_drive.network import RING_EDGES, is_lefthand, read_net_header
 
+LOCAL_SEARCH_MAX_D_M = 20.0
+"""A projection found near a hint counts only this close to the centreline [m]: other
+parts of the ring lie more than twice as far (curve radius > 20 m), so it is the nearest."""
+
 
 @dataclass(frozen=True)
 class EdgeSpan:
@@ -180,7 +184,8 @@ class RoadGeometry:
 
     def _project_near(self, x: float, y: float, near_s: float) -> Projection | None:
         """:meth:`project` over the segments within two of ``near_s``'s; None if the
-        nearest of them is an outer one (the true nearest may lie beyond)."""
+        nearest of them is an outer one (the true nearest may lie beyond) or more than
+        :data:`LOCAL_SEARCH_MAX_D_M` away."""
         k = int(np.searchsorted(self.cum_s, near_s % self.length, side="right")) - 1
         n = self._n
         best: tuple[float, int, float, float, float] | None = None
@@ -196,9 +201,9 @@ class RoadGeometry:
             if best is None or dist2 < best[0]:
                 best = (dist2, i, rx, ry, t)
         assert best is not None
-        _, i, rx, ry, t = best
-        if (i - k) % n in (2, n - 2):  # an outer segment: look everywhere
-            return None
+        dist2, i, rx, ry, t = best
+        if (i - k) % n in (2, n - 2) or dist2 > LOCAL_SEARCH_MAX_D_M**2:
+            return None  # an outer segment, or far off (a stale hint): look everywhere
         return self._projection(i, rx, ry, t)
 
     def _projection(self, i: int, rx: float, ry: float, t: float) -> Projection:

@@ -93,6 +93,12 @@ class AgentConfig(BaseModel):
         "the scenario's. Evaluation always scores with the scenario's reward.",
     )
 
+    obs_normalization: bool = Field(
+        default=False,
+        description="Normalise observations by their running mean and std (merged from "
+        "every rollout, kept in the networks' state, so checkpoints and evaluation carry "
+        "it; clipped to ±5 std) before the networks. false = the env's fixed scaling only.",
+    )
     action_frame: Literal["vehicle", "road"] = Field(
         default="vehicle",
         description="Frame of the policy's lateral action (see HighwayCruiseEnv): 'vehicle' "

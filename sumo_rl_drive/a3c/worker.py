@@ -409,8 +409,12 @@ def _train_loop(
             if rewards:
                 with torch.no_grad():
                     v_last = float(critic(torch.as_tensor(obs, dtype=torch.float32)))
+                batch = torch.stack(obs_list)
+                for net in (shared.actor, shared.critic):
+                    if net.obs_norm is not None:  # for the next rollouts; this one keeps its own
+                        net.obs_norm.update(batch)
                 a3c_update(
-                    torch.stack(obs_list),
+                    batch,
                     torch.stack(act_list),
                     rewards,
                     bootstrap_value(bool(terminated), v_last),

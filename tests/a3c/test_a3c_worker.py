@@ -202,3 +202,25 @@ def test_peak_rss_of_a_spawned_process_is_its_own() -> None:
     # the child imports torch like the parent did, but holds no ballast
     assert 0 < child_kb < peak_rss_kb() - 250 * 1024
     assert ballast[-1] == 1
+
+
+def test_worker_merges_every_observation_it_acted_on_into_the_shared_statistics() -> None:
+    agent = AgentConfig(hidden_sizes=(8,), t_max=3, obs_normalization=True)
+    torch.manual_seed(0)
+    actor, critic = build_models(3, 2, agent)
+    shared = SharedModels(
+        actor,
+        critic,
+        SharedRMSprop(actor.parameters(), lr=1e-3),
+        SharedRMSprop(critic.parameters(), lr=1e-3),
+    )
+    env = FixedLengthEnv(terminate=True)
+    ctx = mp.get_context("spawn")
+    counter, stop = ctx.Value("q", 0, lock=ctx.Lock()), ctx.RawValue("b", 0)
+    spec = WorkerSpec(1, 123, lambda seed: env, agent, 3, 2, 10)
+    worker_mod._train_loop(spec, shared, counter, stop, queue.Queue())
+    # acted on t = 0..4 twice (two 5-step episodes)
+    seen = np.array([FixedLengthEnv.obs_at(t) for t in [0, 1, 2, 3, 4] * 2], dtype=np.float64)
+    for net in (shared.actor, shared.critic):
+        assert net.obs_norm is not None and float(net.obs_norm.count) == 10
+        np.testing.assert_allclose(net.obs_norm.mean.numpy(), seen.mean(axis=0), rtol=1e-6)

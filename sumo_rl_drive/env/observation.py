@@ -5,7 +5,7 @@ Layout (``OBS_SIZE`` = 54 floats, each scaled to about [-1, 1] and clipped to ±
 ==========  =====  ==============================================  ===================
 slice       count  item                                            scaling
 ==========  =====  ==============================================  ===================
-[0]         1      heading error (ego heading − road heading)      / (π/4) rad
+[0]         1      heading error (ego heading − road heading)      / 0.1 rad
 [1:3]       2      v_x, v_y in the ego's local frame               / 40 m/s, / 5 m/s
 [3]         1      track position p (-1 traveling-side edge, +1)   as is
 [4:14]      10     road-edge distance along rays −90°…+90° by 20°  / 200 m (capped)
@@ -35,7 +35,10 @@ CAR_RANGE_M = 200.0
 OBS_SIZE = 4 + N_RAYS + 4 * N_CARS
 CLIP = 5.0
 
-HEADING_SCALE = math.pi / 4  # [rad]
+HEADING_SCALE = 0.1  # [rad]
+"""Lane keeping lives on heading errors of a few hundredths of a radian (0.02 rad at
+100 km/h drifts 0.55 m/s sideways), which /(π/4) made ~0.03: too faint a signal for the
+policy to damp its weaving on. Clipped at ±0.5 rad."""
 VX_SCALE = 40.0  # [m/s]
 VY_SCALE = 5.0  # [m/s]
 X_SCALE = 100.0  # [m]

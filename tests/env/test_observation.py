@@ -130,7 +130,7 @@ def test_layout_and_scaling(left_geometry):
     )
     obs = build_observation(g, st, proj, near)
     assert obs.shape == (ob.OBS_SIZE,) == (54,) and obs.dtype == np.float32
-    assert obs[0] == pytest.approx(0.1 / (math.pi / 4), rel=1e-6)
+    assert obs[0] == pytest.approx(0.1 / ob.HEADING_SCALE, rel=1e-6)
     beta = math.atan(0.5 * math.tan(0.2))  # slip angle of the kinematic bicycle
     assert obs[1] == pytest.approx(30.0 * math.cos(beta) / 40.0, rel=1e-6)
     assert obs[2] == pytest.approx(30.0 * math.sin(beta) / 5.0, rel=1e-6)
@@ -170,7 +170,7 @@ def test_values_are_clipped(left_geometry):
     )
     obs = build_observation(g, st, g.project(st.x, st.y), near)
     assert np.all(np.abs(obs) <= ob.CLIP)
-    assert obs[0] == pytest.approx((math.pi - 0.01) / (math.pi / 4), rel=1e-6)  # 3.99: kept
+    assert obs[0] == pytest.approx(ob.CLIP)  # (π - 0.01) / 0.1 clipped to 5
     assert obs[14:18] == pytest.approx([1.0, 3.0, 5.0, 5.0])  # 40/7, 150/20 clipped to 5
     assert obs[18:22] == pytest.approx([1.0, -0.1, -5.0, -5.0])
 

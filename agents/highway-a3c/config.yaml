@@ -118,7 +118,7 @@ training_reward:
     params:
       tau: 0.5
       alpha: 0.05
-agent_file: /work/main/agents/a3c-tuned.yaml
+agent_file: /work/snap/a3c-road-frame-eps.yaml
 versions:
   python: 3.11.7
   torch: 2.13.0+cpu
@@ -131,26 +131,29 @@ agent:
   - 500
   - 500
   variance_offset: 0.04
+  initial_variance: 0.09
   gamma: 0.99
   t_max: 40
   lr_actor: 0.0002
   lr_critic: 0.0005
   rmsprop_alpha: 0.99
-  rmsprop_eps: 0.1
+  rmsprop_eps: 0.001
   entropy_beta: 0.0001
   max_grad_norm: 40.0
   value_loss_coef: 0.5
   checkpoint_every: 20000
   report_every: 5000
   training_reward: highway-edge-margin
+  obs_normalization: false
+  action_frame: road
 train:
   steps: 10000000
   workers: 2
-  seed: 1
+  seed: 7
   resume: true
-  resumed_from_step: 2088931
+  resumed_from_step: 1460026
   start_method: spawn
-  out_dir: /work/main/runs/tuned
+  out_dir: runs/road-frame-eps
 env:
   factory: sumo_rl_drive.training.EnvFactory
   obs_size: 54

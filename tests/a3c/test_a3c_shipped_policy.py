@@ -5,11 +5,13 @@ from __future__ import annotations
 from pathlib import Path
 
 import numpy as np
+import pytest
 
 from sumo_rl_drive.a3c.checkpoint import load_policy
 from sumo_rl_drive.env.observation import OBS_SIZE
 
-SHIPPED = Path(__file__).resolve().parents[2] / "agents" / "highway-a3c.pt"
+ROOT = Path(__file__).resolve().parents[2]
+SHIPPED = ROOT / "agents" / "highway-a3c.pt"
 
 
 def test_shipped_policy_loads_and_acts_deterministically() -> None:
@@ -20,3 +22,29 @@ def test_shipped_policy_loads_and_acts_deterministically() -> None:
     a1, a2 = actor.act(obs), actor.act(obs)
     assert a1.shape == (2,) and np.all(np.abs(a1) <= 1.0)
     np.testing.assert_array_equal(a1, a2)  # the mean action: deterministic
+
+
+@pytest.mark.sumo
+def test_shipped_policy_drives_the_first_30_s_of_an_evaluation_episode() -> None:
+    """Seed 1000 is evaluation episode 0 of the README table (a full 200 s there): the
+    first 30 s stay on the road, collision-free, mostly in the passing lane above
+    100 km/h. Fails if the env's observation or action semantics drift from the ones the
+    policy was trained with."""
+    from sumo_rl_drive.env.highway import HighwayCruiseEnv
+
+    actor, meta = load_policy(SHIPPED)
+    env = HighwayCruiseEnv(
+        ROOT / "routes" / "highway.yaml", action_frame=meta["agent"]["action_frame"]
+    )
+    try:
+        obs, _ = env.reset(seed=1000)
+        speeds, lanes = [], []
+        for _ in range(300):
+            obs, _, terminated, truncated, info = env.step(actor.act(obs))
+            assert not (terminated or truncated), info
+            speeds.append(info["speed_kmh"])
+            lanes.append(info["lane_index"])
+    finally:
+        env.close()
+    assert np.mean(speeds[50:]) > 100.0
+    assert np.mean(lanes) > 0.5  # the passing lane is lane 1

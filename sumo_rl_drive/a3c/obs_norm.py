@@ -49,7 +49,7 @@ class ObsNorm(nn.Module):
     @torch.no_grad()
     def update(self, batch: torch.Tensor) -> None:
         """Merge a batch of observations ``(T, size)``; the new statistics are computed
-        aside and copied in, so a reader never sees a half-updated buffer."""
+        aside and copied in, so a reader sees old or new values, never intermediate ones."""
         b = batch.detach().to(torch.float64).reshape(-1, self.mean.numel())
         nb = b.shape[0]
         if nb == 0:

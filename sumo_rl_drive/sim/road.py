@@ -82,7 +82,6 @@ class RoadGeometry:
         self.spans = spans
         self.lane_shapes = lane_shapes
         self.edges = [self._offset(+self.half_width), self._offset(-self.half_width)]
-        # Edge segment k of both road edges runs beside centreline segment k.
         n = len(self.centre)
         self._n = n
         # plain-float copies for the scalar paths (numpy scalars are slow one by one)
@@ -167,8 +166,9 @@ class RoadGeometry:
 
         ``near_s``, a ring coordinate the point is known to be close to (e.g. the car's at
         the last step), lets a search of the few segments around it stand in for the
-        search of all of them; the answer is the same, and the full search runs whenever
-        the nearest segment found lies at the edge of that neighbourhood.
+        search of all of them; the answer is the same: the full search runs whenever the
+        nearest segment found lies at the edge of that neighbourhood or the point is more
+        than :data:`LOCAL_SEARCH_MAX_D_M` from it.
         """
         if near_s is not None:
             local = self._project_near(x, y, near_s)

@@ -48,3 +48,18 @@ def _sumo_temp_files_in_tmp_path(request: pytest.FixtureRequest) -> None:
     if request.node.get_closest_marker("sumo") is not None:
         tmp_path = request.getfixturevalue("tmp_path")
         request.getfixturevalue("monkeypatch").setattr(tempfile, "tempdir", str(tmp_path))
+
+
+def shared_models(agent: Any, obs_size: int, action_size: int) -> Any:
+    """Fresh A3C networks and SharedRMSprop optimizers for ``agent`` (not in shared memory)."""
+    from sumo_rl_drive.a3c.networks import build_models
+    from sumo_rl_drive.a3c.shared_rmsprop import SharedRMSprop
+    from sumo_rl_drive.a3c.worker import SharedModels
+
+    actor, critic = build_models(obs_size, action_size, agent)
+    return SharedModels(
+        actor,
+        critic,
+        SharedRMSprop(actor.parameters(), lr=1e-3),
+        SharedRMSprop(critic.parameters(), lr=1e-3),
+    )

@@ -7,13 +7,13 @@ from pathlib import Path
 import numpy as np
 import pytest
 import torch
+from conftest import shared_models
 
 from sumo_rl_drive.a3c.checkpoint import Progress, load_policy, save_checkpoint
 from sumo_rl_drive.a3c.config import AgentConfig
 from sumo_rl_drive.a3c.networks import build_models
 from sumo_rl_drive.a3c.obs_norm import CLIP, ObsNorm
-from sumo_rl_drive.a3c.shared_rmsprop import SharedRMSprop
-from sumo_rl_drive.a3c.worker import SharedModels, sync_local
+from sumo_rl_drive.a3c.worker import sync_local
 
 AGENT = AgentConfig(hidden_sizes=(8,), obs_normalization=True)
 
@@ -41,13 +41,7 @@ def test_normalises_clips_and_starts_as_identity() -> None:
 
 
 def test_workers_pull_and_checkpoints_keep_the_statistics(tmp_path: Path) -> None:
-    actor, critic = build_models(3, 2, AGENT)
-    shared = SharedModels(
-        actor,
-        critic,
-        SharedRMSprop(actor.parameters(), lr=1e-3),
-        SharedRMSprop(critic.parameters(), lr=1e-3),
-    )
+    shared = shared_models(AGENT, 3, 2)
     batch = torch.tensor([[1.0, 2.0, 3.0], [3.0, 2.0, 1.0]])
     for net in (shared.actor, shared.critic):
         assert net.obs_norm is not None

@@ -13,6 +13,7 @@ import numpy as np
 import pytest
 import torch
 import torch.multiprocessing as mp
+from conftest import shared_models
 
 from sumo_rl_drive.a3c import worker as worker_mod
 from sumo_rl_drive.a3c.config import AgentConfig
@@ -207,13 +208,7 @@ def test_peak_rss_of_a_spawned_process_is_its_own() -> None:
 def test_worker_merges_every_observation_it_acted_on_into_the_shared_statistics() -> None:
     agent = AgentConfig(hidden_sizes=(8,), t_max=3, obs_normalization=True)
     torch.manual_seed(0)
-    actor, critic = build_models(3, 2, agent)
-    shared = SharedModels(
-        actor,
-        critic,
-        SharedRMSprop(actor.parameters(), lr=1e-3),
-        SharedRMSprop(critic.parameters(), lr=1e-3),
-    )
+    shared = shared_models(agent, 3, 2)
     env = FixedLengthEnv(terminate=True)
     ctx = mp.get_context("spawn")
     counter, stop = ctx.Value("q", 0, lock=ctx.Lock()), ctx.RawValue("b", 0)

@@ -14,6 +14,7 @@ from typing import Any
 
 import gymnasium
 
+from sumo_rl_drive.provenance import source_digest
 from sumo_rl_drive.reward import load_reward
 from sumo_rl_drive.scenario import load_scenario
 
@@ -51,6 +52,7 @@ def versions() -> dict[str, str]:
         "numpy": numpy.__version__,
         "gymnasium": gymnasium.__version__,
         "sumolib": getattr(sumolib, "__version__", "1.28.0"),
+        "source_digest": source_digest(),
     }
 
 

@@ -54,6 +54,7 @@ from sumo_rl_drive.a3c.worker import (
     WorkerSpec,
 )
 from sumo_rl_drive.errors import CheckpointError, ConfigError, TrainingError
+from sumo_rl_drive.provenance import source_digest
 from sumo_rl_drive.report.csv_log import (
     EPISODE_COLUMNS,
     EPISODES_NAME,
@@ -320,6 +321,7 @@ class _Session:
             action_size,
             config.steps,
             trainer_pid=os.getpid(),
+            source_digest=source_digest(),
         )
         self.pool = WorkerPool(
             ctx,

@@ -32,6 +32,7 @@ from sumo_rl_drive.a3c.networks import Actor, Critic, build_models, gaussian
 from sumo_rl_drive.a3c.returns import advantages, bootstrap_value, n_step_returns
 from sumo_rl_drive.a3c.shared_rmsprop import SharedRMSprop
 from sumo_rl_drive.errors import TrainingError
+from sumo_rl_drive.provenance import source_digest
 
 EnvFactory = Callable[[int], gymnasium.Env]
 """``env_factory(seed) -> env``: picklable (module-level function or functools.partial)."""
@@ -43,6 +44,10 @@ REQUIRED_INFO_KEYS = ("speed_kmh", "collision", "offroad", "sim_time_s")
 
 class EnvContractError(TrainingError):
     """The env breaks the learner's contract (spaces, info keys): restarting cannot help."""
+
+
+class SourceChangedError(TrainingError):
+    """The package source differs from the trainer's: a replacement would differ too."""
 
 
 class RolloutDone(NamedTuple):
@@ -121,6 +126,7 @@ class WorkerSpec:
     action_size: int
     step_budget: int
     trainer_pid: int = 0  # the trainer's pid; 0 = whatever parent the worker starts with
+    source_digest: str = ""  # the trainer's provenance.source_digest(); "" = not checked
 
 
 def derive_seed(run_seed: int, slot: int, launch: int) -> int:
@@ -338,7 +344,8 @@ def run_worker(
         _train_loop(spec, shared, counter, stop, queue)
     except Exception as exc:
         error = f"{type(exc).__name__}: {exc}".splitlines()[0]
-        queue.put(WorkerFailed(spec.slot, error, isinstance(exc, EnvContractError)))
+        fatal = isinstance(exc, (EnvContractError, SourceChangedError))
+        queue.put(WorkerFailed(spec.slot, error, fatal))
         raise
     queue.put(WorkerExit(spec.slot, peak_rss_kb()))
 
@@ -360,6 +367,11 @@ def _check_spaces(env: gymnasium.Env, spec: WorkerSpec) -> tuple[np.ndarray, np.
 def _train_loop(
     spec: WorkerSpec, shared: SharedModels, counter: Counter, stop: Flag, queue: Any
 ) -> None:
+    if spec.source_digest and (mine := source_digest()) != spec.source_digest:
+        raise SourceChangedError(
+            f"the sumo_rl_drive source changed since the trainer started (digest "
+            f"{spec.source_digest}, now {mine}); stop and --resume to train on the new code"
+        )
     agent = spec.agent
     torch.manual_seed(spec.seed)
     noise = torch.Generator().manual_seed(spec.seed)

@@ -219,3 +219,29 @@ def test_worker_merges_every_observation_it_acted_on_into_the_shared_statistics(
     for net in (shared.actor, shared.critic):
         assert net.obs_norm is not None and float(net.obs_norm.count) == 10
         np.testing.assert_allclose(net.obs_norm.mean.numpy(), seen.mean(axis=0), rtol=1e-6)
+
+
+def test_a_worker_on_changed_source_stops_the_run() -> None:
+    """A worker whose package source differs from the trainer's fails fatally (the
+    trainer then stops instead of replacing it) before it builds an env."""
+    from sumo_rl_drive.a3c.worker import SourceChangedError, WorkerFailed
+    from sumo_rl_drive.provenance import source_digest
+
+    def no_env(seed: int) -> Any:
+        raise AssertionError("the env must not be built")
+
+    ctx = mp.get_context("spawn")
+    counter, stop = ctx.Value("q", 0, lock=ctx.Lock()), ctx.RawValue("b", 0)
+    shared = shared_models(AGENT, 3, 2)
+    out: queue.Queue[Any] = queue.Queue()
+    spec = WorkerSpec(1, 123, no_env, AGENT, 3, 2, 10, source_digest="0123456789abcdef")
+    sigint, threads = signal.getsignal(signal.SIGINT), torch.get_num_threads()
+    try:  # run_worker ignores SIGINT and uses one thread, as a worker process does
+        with pytest.raises(SourceChangedError, match="source changed"):
+            worker_mod.run_worker(spec, shared, counter, stop, out)
+    finally:
+        signal.signal(signal.SIGINT, sigint)
+        torch.set_num_threads(threads)
+    failed = out.get_nowait()
+    assert isinstance(failed, WorkerFailed) and failed.fatal and "--resume" in failed.error
+    assert len(source_digest()) == 16 and source_digest() == source_digest()

@@ -345,6 +345,7 @@ class _Session:
         )
         self.next_ckpt = self._next_multiple(start.global_step, config.agent.checkpoint_every)
         self.last_saved_step = start.global_step
+        self.last_saved = (start.global_step, start.episodes, start.collisions, start.sim_time_s)
         self.peak_rss_kb: list[int] = []
         self.first_step_t: float | None = None
         self.last_step_t = self.t0
@@ -381,10 +382,15 @@ class _Session:
             gstep = self._global_step()
             self._check_finite(gstep)
             self.report.final_report(gstep)
-            if gstep > self.last_saved_step or not self.ckpt_path.exists():
+            # also when the periodic checkpoint already took this step: rollouts that ended
+            # just before the budget may have been reported after it
+            if self._counts(gstep) != self.last_saved or not self.ckpt_path.exists():
                 self._save(gstep)
         except KeyboardInterrupt:
-            self._save_on_interrupt()
+            self._save_on_stop("interrupted")
+            raise
+        except TrainingError:
+            self._save_on_stop("stopped by the error below")
             raise
         finally:
             self.pool.shutdown(timeout_s=cfg.join_timeout_s)
@@ -404,7 +410,9 @@ class _Session:
         if now - self.last_finite_check >= _FINITE_CHECK_S:
             self._check_finite(gstep)
             self.last_finite_check = now
-        if self.report.maybe_report(gstep) and self.report.last_row is not None:
+        # the row at the budget waits for final_report: the workers' last rollouts may
+        # still be on their way when the step counter reaches it
+        if self.report.maybe_report(min(gstep, cfg.steps - 1)) and self.report.last_row is not None:
             row = self.report.last_row
             bar.set_postfix(
                 ret=row["mean_return"], col_1000s=row["collisions_per_1000s"], refresh=False
@@ -462,9 +470,13 @@ class _Session:
             f"{self.last_saved_step})"
         )
 
-    def _save(self, gstep: int) -> None:
+    def _counts(self, gstep: int) -> tuple[int, int, int, float]:
+        """What a checkpoint at ``gstep`` records, wall time aside."""
         r = self.report
-        progress = Progress(gstep, r.episodes, r.collisions, r.sim_time_s, self._wall_time())
+        return gstep, r.episodes, r.collisions, r.sim_time_s
+
+    def _save(self, gstep: int) -> None:
+        progress = Progress(*self._counts(gstep), self._wall_time())
         try:
             save_checkpoint(
                 self.ckpt_path,
@@ -478,13 +490,15 @@ class _Session:
         except TrainingError:
             self._check_finite(gstep)  # turned non-finite since the last check: say so
             raise
-        self.last_saved_step = gstep
+        self.last_saved_step, self.last_saved = gstep, self._counts(gstep)
 
-    def _save_on_interrupt(self) -> None:
+    def _save_on_stop(self, why: str) -> None:
+        """After Ctrl-C or a fatal error, keep the steps since the last checkpoint, unless
+        the weights are not finite (then the last good checkpoint stays as it is)."""
         self.pool.shutdown(timeout_s=5.0)
         if all_finite(self.shared.actor) and all_finite(self.shared.critic):
             self._save(self._global_step())
-            print(f"a3c: interrupted; checkpoint saved to {self.ckpt_path}", file=sys.stderr)
+            print(f"a3c: {why}; checkpoint saved to {self.ckpt_path}", file=sys.stderr)
 
     def _summary(self, gstep: int) -> TrainSummary:
         session_steps = gstep - self.start.global_step

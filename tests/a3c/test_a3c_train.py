@@ -195,9 +195,13 @@ def test_workers_that_do_not_exit_are_terminated(
     _check_reports(tmp_path, 1000)
 
 
-def test_nan_weights_stop_training_and_keep_the_last_good_checkpoint(tmp_path: Path) -> None:
-    agent = AGENT.model_copy(update={"checkpoint_every": 500})
-    with pytest.raises(TrainingError, match="non-finite") as info:
+def test_a_fatal_worker_error_saves_the_steps_reached(
+    tmp_path: Path, capfd: pytest.CaptureFixture[str]
+) -> None:
+    """A NaN reward is a fatal env error: the run stops, but its finite weights are saved
+    at the step reached, not only at the last periodic checkpoint (here: step 0)."""
+    agent = AGENT.model_copy(update={"checkpoint_every": 100_000})
+    with pytest.raises(TrainingError, match="non-finite obs or reward") as info:
         train(
             TrainConfig(
                 env_factory=toy_factory(nan_after=1500),
@@ -207,34 +211,15 @@ def test_nan_weights_stop_training_and_keep_the_last_good_checkpoint(tmp_path: P
             )
         )
     assert "\n" not in str(info.value)
-    ckpt = read_checkpoint(tmp_path / "checkpoint.pt")
-    assert 500 <= ckpt.progress.global_step <= 3100
-    actor, critic = build_models(3, 2, agent)
-    actor.load_state_dict(ckpt.payload["actor"])
-    critic.load_state_dict(ckpt.payload["critic"])
-    assert all_finite(actor) and all_finite(critic)
-
-
-def test_a_fatal_worker_error_saves_the_steps_reached(
-    tmp_path: Path, capfd: pytest.CaptureFixture[str]
-) -> None:
-    """A NaN reward is a fatal env error: the run stops, but its finite weights are saved
-    at the step reached, not only at the last periodic checkpoint (here: step 0)."""
-    agent = AGENT.model_copy(update={"checkpoint_every": 100_000})
-    with pytest.raises(TrainingError, match="non-finite obs or reward"):
-        train(
-            TrainConfig(
-                env_factory=toy_factory(nan_after=1500),
-                agent=agent,
-                out_dir=tmp_path,
-                steps=100_000,
-            )
-        )
     assert "stopped by the error below; checkpoint saved" in capfd.readouterr().err
     ckpt = read_checkpoint(tmp_path / "checkpoint.pt")
     assert 1500 <= ckpt.progress.global_step <= 3100
     _, episodes = _csv(tmp_path / "episodes.csv")
     assert ckpt.progress.episodes == len(episodes)  # so that --resume lines up
+    actor, critic = build_models(3, 2, agent)
+    actor.load_state_dict(ckpt.payload["actor"])
+    critic.load_state_dict(ckpt.payload["critic"])
+    assert all_finite(actor) and all_finite(critic)
 
 
 def test_training_improves_the_return(tmp_path: Path) -> None:

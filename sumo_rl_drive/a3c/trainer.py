@@ -344,7 +344,7 @@ class _Session:
             wall_clock=self._wall_time,
         )
         self.next_ckpt = self._next_multiple(start.global_step, config.agent.checkpoint_every)
-        self.last_saved_step = start.global_step
+        # what the checkpoint on disk records (global step, episodes, collisions, sim time)
         self.last_saved = (start.global_step, start.episodes, start.collisions, start.sim_time_s)
         self.peak_rss_kb: list[int] = []
         self.first_step_t: float | None = None
@@ -458,16 +458,16 @@ class _Session:
                 print(f"a3c: transient non-finite read at step {gstep} ignored", file=sys.stderr)
                 return
         self.stop.value = 1
-        bad = [
-            f"{net}.{name} ({int((~torch.isfinite(p)).sum())} of {p.numel()})"
+        copies = [
+            (f"{net}.{name}", torch.isfinite(p.detach().clone()))  # see all_finite
             for net, model in (("actor", self.shared.actor), ("critic", self.shared.critic))
             for name, p in model.named_parameters()
-            if not bool(torch.isfinite(p.detach().clone()).all())
         ]
+        bad = [f"{n} ({int((~ok).sum())} of {ok.numel()})" for n, ok in copies if not ok.all()]
         raise TrainingError(
             f"shared model has non-finite weights at global step {gstep} in {', '.join(bad)}; "
             f"last good checkpoint: {self.ckpt_path} (step "
-            f"{self.last_saved_step})"
+            f"{self.last_saved[0]})"
         )
 
     def _counts(self, gstep: int) -> tuple[int, int, int, float]:
@@ -490,13 +490,13 @@ class _Session:
         except TrainingError:
             self._check_finite(gstep)  # turned non-finite since the last check: say so
             raise
-        self.last_saved_step, self.last_saved = gstep, self._counts(gstep)
+        self.last_saved = self._counts(gstep)
 
     def _save_on_stop(self, why: str) -> None:
         """After Ctrl-C or a fatal error, keep the steps since the last checkpoint, unless
         the weights are not finite (then the last good checkpoint stays as it is)."""
         self.pool.shutdown(timeout_s=5.0)
-        if all_finite(self.shared.actor) and all_finite(self.shared.critic):
+        if self._finite():
             self._save(self._global_step())
             print(f"a3c: {why}; checkpoint saved to {self.ckpt_path}", file=sys.stderr)
 

@@ -130,6 +130,7 @@ def _run_episode(
     obs, info = env.reset(seed=seed)
     ego_rows: list[dict[str, Any]] = []
     car_rows: list[dict[str, Any]] = []
+    last_s: dict[str, float] = {}  # ring coordinate of each car at its last step
     g = env.geometry
     while True:
         obs, reward, term, trunc, info = env.step(act(obs, env))
@@ -156,7 +157,8 @@ def _run_episode(
                 "vehicle": "ego",
                 "is_ego": 1,
                 "ring_s": round(info["ring_s"], 3),
-                "lateral_m": round(g.project(st.x, st.y).d, 3),
+                # near the env's own projection, so a local search (same answer)
+                "lateral_m": round(g.project(st.x, st.y, info["ring_s"]).d, 3),
                 "x": round(st.x, 3),
                 "y": round(st.y, 3),
                 "speed_kmh": round(info["speed_kmh"], 3),
@@ -166,7 +168,8 @@ def _run_episode(
         for vid, car in env.nearby_cars.items():
             cx = car.x - CAR_LENGTH_M / 2 * math.cos(car.heading)
             cy = car.y - CAR_LENGTH_M / 2 * math.sin(car.heading)
-            pr = g.project(cx, cy)
+            pr = g.project(cx, cy, last_s.get(vid))  # a car moves a few metres a step
+            last_s[vid] = pr.s
             car_rows.append({"t": t, "vehicle": vid, "ring_s": pr.s, "lane": car.lane})
             traj.write(
                 {

@@ -139,33 +139,21 @@ class SumoBridge:
 
     def _args(self, seed: int) -> list[str]:
         assert self._tmp is not None
-        return [
-            "sumo",
-            "--net-file",
-            str(self.scenario.network_path),
-            "--route-files",
-            str(Path(self._tmp.name) / "types.rou.xml"),
-            "--step-length",
-            f"{self.scenario.episode.step_length_s:g}",
-            "--seed",
-            str(seed),
-            "--time-to-teleport",
-            "-1",
-            "--collision.action",
-            "warn",
-            "--collision.mingap-factor",
-            "0",
-            "--collision.check-junctions",
-            "true",
-            "--no-step-log",
-            "true",
-            "--no-warnings",
-            "true",
-            "--duration-log.disable",
-            "true",
-            "--lanechange.duration",
-            "3",  # gradual lane changes (only the sumo-driven ego)
-        ]
+        options = {
+            "--net-file": str(self.scenario.network_path),
+            "--route-files": str(Path(self._tmp.name) / "types.rou.xml"),
+            "--step-length": f"{self.scenario.episode.step_length_s:g}",
+            "--seed": str(seed),
+            "--time-to-teleport": "-1",
+            "--collision.action": "warn",
+            "--collision.mingap-factor": "0",
+            "--collision.check-junctions": "true",
+            "--no-step-log": "true",
+            "--no-warnings": "true",
+            "--duration-log.disable": "true",
+            "--lanechange.duration": "3",  # gradual lane changes (only the sumo-driven ego)
+        }
+        return ["sumo", *(word for pair in options.items() for word in pair)]
 
     def close(self) -> None:
         """Close SUMO; safe to call twice."""

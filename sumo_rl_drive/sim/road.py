@@ -70,8 +70,8 @@ class RoadGeometry:
         # linearly from one vertex tangent to the next (exact on a polygonal circle), so
         # it does not jump by whole chord angles at the vertices.
         turn = np.angle(np.exp(1j * (self.seg_heading - np.roll(self.seg_heading, 1))))
-        self._half_turn_in = turn / 2
-        self._half_turn_out = np.roll(turn, -1) / 2
+        self._half_turn_in: list[float] = (turn / 2).tolist()
+        self._half_turn_out: list[float] = (np.roll(turn, -1) / 2).tolist()
         self.cum_s = np.concatenate([[0.0], np.cumsum(self.seg_len)[:-1]])
         self.length = float(self.seg_len.sum())  # centreline length [m]
         self.lane_width = lane_width
@@ -90,6 +90,7 @@ class RoadGeometry:
         self._seg_vec_list = self.seg_vec.tolist()
         self._seg_len_list = self.seg_len.tolist()
         self._cum_s_list = self.cum_s.tolist()
+        self._heading_list = self.seg_heading.tolist()
         self._cum_ext = np.concatenate(
             [self.cum_s - self.length, self.cum_s, self.cum_s + self.length]
         )
@@ -224,12 +225,12 @@ class RoadGeometry:
         ux, uy = self.seg_dir[i]
         x = self.centre[i, 0] + ux * along - uy * d
         y = self.centre[i, 1] + uy * along + ux * d
-        return float(x), float(y), self._heading(i, along / self.seg_len[i])
+        return float(x), float(y), self._heading(i, float(along / self.seg_len[i]))
 
     def _heading(self, i: int, t: float) -> float:
         """Road heading at fraction ``t`` along segment ``i`` [rad]."""
-        return float(
-            self.seg_heading[i] - self._half_turn_in[i] * (1.0 - t) + self._half_turn_out[i] * t
+        return (
+            self._heading_list[i] - self._half_turn_in[i] * (1.0 - t) + self._half_turn_out[i] * t
         )
 
     def curvature(self, s: float, half_window: float = 15.0) -> float:

@@ -86,6 +86,7 @@ def _train(a: argparse.Namespace) -> int:
         out=Path(a.out),
         seed=a.seed,
         resume=a.resume,
+        init_from=Path(a.init_from) if a.init_from else None,
         progress=not a.no_progress,
     )
 
@@ -160,7 +161,13 @@ def build_parser() -> argparse.ArgumentParser:
     tr.add_argument("--steps", type=int, default=1_000_000, help="global step budget")
     tr.add_argument("--out", required=True, help="run folder (CSVs, checkpoint, plots)")
     tr.add_argument("--seed", type=int, default=0)
-    tr.add_argument("--resume", action="store_true", help="continue from OUT/checkpoint.pt")
+    start = tr.add_mutually_exclusive_group()
+    start.add_argument("--resume", action="store_true", help="continue from OUT/checkpoint.pt")
+    start.add_argument(
+        "--init-from",
+        metavar="CHECKPOINT",
+        help="fine-tune: a new run that starts from this checkpoint's weights",
+    )
     tr.add_argument("--no-progress", action="store_true", help="no progress bar")
     tr.set_defaults(func=_train)
 

@@ -65,6 +65,7 @@ def run_training(
     seed: int,
     resume: bool,
     progress: bool,
+    init_from: Path | None = None,
 ) -> int:
     """Validate the files, then train; returns the exit code."""
     from sumo_rl_drive.a3c.config import load_agent
@@ -95,6 +96,7 @@ def run_training(
             workers=workers,
             seed=seed,
             resume=resume,
+            init_from=init_from,
             resolved_config=resolved,
             progress=progress,
         )

@@ -15,6 +15,7 @@ without calling ``reset`` (so an env should start its simulator in ``reset``, no
 from __future__ import annotations
 
 import dataclasses
+import hashlib
 import os
 import platform
 import sys
@@ -92,6 +93,7 @@ class TrainConfig:
     workers: int = 2
     seed: int = 0
     resume: bool = False
+    init_from: Path | None = None  # a fresh run starts from this checkpoint's weights
     resolved_config: Mapping[str, Any] = field(default_factory=dict)  # into config.yaml
     progress: bool = False  # tqdm bar on stderr and a final summary line on stdout
     start_method: Literal["spawn", "forkserver"] = "spawn"
@@ -111,6 +113,11 @@ class TrainConfig:
             ),
             (self.join_timeout_s > 0, "join_timeout_s", "> 0"),
             (self.max_worker_restarts >= 0, "max_worker_restarts", ">= 0"),
+            (
+                not (self.resume and self.init_from is not None),
+                "init_from",
+                "unset on resume (the run's own checkpoint is used)",
+            ),
         ]
         for ok, name, allowed in checks:
             if not ok:
@@ -118,6 +125,8 @@ class TrainConfig:
                     f"TrainConfig: field '{name}' must be {allowed}, got {getattr(self, name)!r}"
                 )
         object.__setattr__(self, "out_dir", Path(self.out_dir))
+        if self.init_from is not None:
+            object.__setattr__(self, "init_from", Path(self.init_from))
 
 
 @dataclass(frozen=True)
@@ -142,7 +151,8 @@ def train(config: TrainConfig) -> TrainSummary:
 
     Raises:
         ConfigError: bad env spaces, or ``out_dir`` holds a run and ``resume`` is false.
-        CheckpointError: ``resume`` and the checkpoint is missing, corrupt or mismatched.
+        CheckpointError: the checkpoint to resume or to start from (``init_from``) is
+            missing, corrupt or does not fit the env and the agent's networks.
         TrainingError: non-finite shared weights, or workers keep dying.
     """
     threads = torch.get_num_threads()
@@ -158,12 +168,22 @@ def _train(config: TrainConfig) -> TrainSummary:
     ckpt = _checkpoint_to_resume(config, obs_size, action_size)
     shared = _build_shared(config.agent, obs_size, action_size, config.seed)
     start, launches = Progress(), [0] * config.workers
+    init_record = None
+    if config.init_from is not None:  # weights and optimizer statistics; counters from 0
+        init = _checked(config.init_from, config, obs_size, action_size)
+        restore_shared(init, shared, where=str(config.init_from))
+        init_record = {
+            "file": str(config.init_from.resolve()),
+            "sha256": hashlib.sha256(config.init_from.read_bytes()).hexdigest(),
+            "global_step": init.progress.global_step,
+        }
     if ckpt is not None:
+        init_record = _previous_init_record(config.out_dir)
         restore_shared(ckpt, shared, where=str(config.out_dir / CHECKPOINT_NAME))
         start = _repair_reports(config.out_dir, ckpt.progress)
         launches = list(ckpt.worker_launches)
         launches += [0] * max(0, config.workers - len(launches))
-    _write_run_config(config, obs_size, action_size, start.global_step)
+    _write_run_config(config, obs_size, action_size, start.global_step, init_record)
     return _Session(config, shared, obs_size, action_size, start, launches).run()
 
 
@@ -195,6 +215,11 @@ def _checkpoint_to_resume(
                 "pass resume=True or choose a new out_dir"
             )
         return None
+    return _checked(path, config, obs_size, action_size)
+
+
+def _checked(path: Path, config: TrainConfig, obs_size: int, action_size: int) -> Checkpoint:
+    """The checkpoint at ``path`` if its networks fit the env and the agent config."""
     ckpt = read_checkpoint(path)
     if (ckpt.obs_size, ckpt.action_size) != (obs_size, action_size):
         raise CheckpointError(
@@ -206,9 +231,20 @@ def _checkpoint_to_resume(
             f"{path}: hidden sizes {list(ckpt.agent.hidden_sizes)}, the agent "
             f"config has {list(config.agent.hidden_sizes)}"
         )
-    if ckpt.agent != config.agent:
-        print(f"a3c: resuming {path} with changed agent hyperparameters", file=sys.stderr)
+    old, new = ckpt.agent.model_dump(), config.agent.model_dump()
+    changed = [k for k in new if old.get(k) != new[k]]
+    if changed:
+        print(f"a3c: starting from {path} with changed agent fields {changed}", file=sys.stderr)
     return ckpt
+
+
+def _previous_init_record(out: Path) -> Any:
+    """The ``init_from`` record of the run being resumed (None if it started fresh)."""
+    try:
+        doc = yaml.safe_load((out / CONFIG_NAME).read_text(encoding="utf-8"))
+        return doc["train"]["init_from"]
+    except (OSError, yaml.YAMLError, KeyError, TypeError):
+        return None
 
 
 def _repair_reports(out: Path, progress: Progress) -> Progress:
@@ -239,7 +275,11 @@ def _build_shared(agent: AgentConfig, obs_size: int, action_size: int, seed: int
 
 
 def _write_run_config(
-    config: TrainConfig, obs_size: int, action_size: int, start_step: int
+    config: TrainConfig,
+    obs_size: int,
+    action_size: int,
+    start_step: int,
+    init_record: Mapping[str, Any] | None,
 ) -> None:
     """``config.yaml``: the caller's resolved config plus agent, run settings and versions."""
     factory = config.env_factory
@@ -255,6 +295,7 @@ def _write_run_config(
             "seed": config.seed,
             "resume": config.resume,
             "resumed_from_step": start_step,
+            "init_from": init_record,  # file, sha256 and global step of the weights started from
             "start_method": config.start_method,
             "out_dir": str(config.out_dir),
         },

@@ -123,6 +123,38 @@ def test_resume_continues_the_global_step_without_duplicate_rows(tmp_path: Path)
     assert config["train"]["resumed_from_step"] == 2000
 
 
+def test_init_from_starts_a_new_run_from_the_checkpoint_weights(tmp_path: Path) -> None:
+    train(TrainConfig(env_factory=make_toy_env, agent=AGENT, out_dir=tmp_path / "a", steps=2000))
+    source = read_checkpoint(tmp_path / "a" / "checkpoint.pt")
+    still = AGENT.model_copy(update={"lr_actor": 1e-12, "lr_critic": 1e-12})  # ~frozen weights
+    summary = train(
+        TrainConfig(
+            env_factory=make_toy_env,
+            agent=still,
+            out_dir=tmp_path / "b",
+            steps=1000,
+            init_from=tmp_path / "a" / "checkpoint.pt",
+        )
+    )
+    assert summary.global_step == 1000  # counters start from 0, not from 2000
+    episodes, _ = _check_reports(tmp_path / "b", 1000)
+    assert int(episodes[0]["episode"]) == 1
+    tuned = read_checkpoint(tmp_path / "b" / "checkpoint.pt").payload["actor"]
+    for name, value in source.payload["actor"].items():
+        if name.endswith(("weight", "bias")):
+            assert np.allclose(tuned[name].numpy(), value.numpy(), atol=1e-6), name
+    config = yaml.safe_load((tmp_path / "b" / "config.yaml").read_text())
+    record = config["train"]["init_from"]
+    assert record["global_step"] == 2000 and len(record["sha256"]) == 64
+    train(
+        TrainConfig(
+            env_factory=make_toy_env, agent=still, out_dir=tmp_path / "b", steps=1500, resume=True
+        )
+    )
+    resumed = yaml.safe_load((tmp_path / "b" / "config.yaml").read_text())
+    assert resumed["train"]["init_from"] == record  # a resume keeps where the weights came from
+
+
 class KillOnce:
     """Monitor hook: SIGKILL worker ``slot`` once the global step reaches ``at_step``."""
 

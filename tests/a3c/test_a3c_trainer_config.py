@@ -75,6 +75,17 @@ def test_resume_refuses_other_sizes(tmp_path: Path) -> None:
         train(_config(tmp_path / "b", resume=True))
 
 
+def test_init_from_refuses_other_networks_and_resume(tmp_path: Path) -> None:
+    _checkpoint(tmp_path / "src", AgentConfig(hidden_sizes=(16,)))
+    src = tmp_path / "src" / "checkpoint.pt"
+    with pytest.raises(CheckpointError, match="hidden sizes"):
+        train(_config(tmp_path / "a", init_from=src))
+    with pytest.raises(CheckpointError, match="no checkpoint"):
+        train(_config(tmp_path / "b", init_from=tmp_path / "missing.pt"))
+    with pytest.raises(ConfigError, match="'init_from'"):
+        _config(tmp_path / "c", init_from=src, resume=True)
+
+
 def test_resume_at_the_budget_is_a_no_op(tmp_path: Path) -> None:
     _checkpoint(tmp_path, AGENT, step=100)
     summary = train(_config(tmp_path, resume=True, resolved_config={"note": Path("x")}))

@@ -181,6 +181,7 @@ def build_parser() -> argparse.ArgumentParser:
     ev.add_argument("--scenario", default=DEFAULT_SCENARIO)
     ev.add_argument("--episodes", type=int, default=10)
     ev.add_argument("--seed", type=int, default=1000)
+    ev.add_argument("--length-s", type=float, help="episode length [s] instead of the scenario's")
     ev.add_argument("--out", required=True)
     ev.set_defaults(func=_evaluate)
     return p

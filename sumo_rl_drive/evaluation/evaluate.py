@@ -71,11 +71,22 @@ def evaluate(
     seed: int,
     out_dir: Path,
     checkpoint: str | None = None,
+    length_s: float | None = None,
 ) -> pd.DataFrame:
-    """Run ``episodes`` episodes and write the CSVs; returns the per-episode table."""
+    """Run ``episodes`` episodes and write the CSVs; returns the per-episode table.
+
+    ``length_s`` replaces the scenario's episode length (e.g. many short episodes to
+    measure how policies handle the starts).
+    """
     if episodes < 1:
         raise ConfigError(f"--episodes: {episodes} must be >= 1")
     sc = load_scenario(scenario_file)
+    if length_s is not None:
+        if not (math.isfinite(length_s) and sc.episode.step_length_s <= length_s <= 1e6):
+            raise ConfigError(
+                f"--length-s: {length_s} must be in [{sc.episode.step_length_s}, 1e6] [s]"
+            )
+        sc = sc.model_copy(update={"episode": sc.episode.model_copy(update={"length_s": length_s})})
     act, frame = make_actor(policy, checkpoint, seed)
     env = HighwayCruiseEnv(
         sc, ego_driver="sumo" if policy == "sumo" else "policy", action_frame=frame
@@ -114,6 +125,7 @@ def evaluate(
         "network": str(sc.network_path),
         "ring_length_m": env.geometry.length,
         "episodes": episodes,
+        "episode_length_s": sc.episode.length_s,
         "seed": seed,
     }
     (out_dir / "evaluation.yaml").write_text(
@@ -217,7 +229,7 @@ def format_summary(summary: pd.DataFrame) -> str:
 def run_evaluation_cli(a: argparse.Namespace) -> int:
     """The ``evaluate`` command."""
     out = Path(a.out)
-    evaluate(a.policy, a.scenario, a.episodes, a.seed, out, a.checkpoint)
+    evaluate(a.policy, a.scenario, a.episodes, a.seed, out, a.checkpoint, a.length_s)
     print(format_summary(pd.read_csv(out / "summary.csv")))
     print(f"wrote {out / 'evaluation.csv'}, {out / 'summary.csv'}, {out / 'trajectory.csv'}")
     return 0

@@ -219,6 +219,30 @@ def test_episodes_must_be_positive(
     assert not out.exists()
 
 
+@pytest.mark.parametrize("length", ["0", "nan", "0.05"])
+def test_length_must_hold_a_step(
+    length: str, tmp_path: Path, scenario: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    out = tmp_path / "out"
+    rc = main(["evaluate", "--policy", "keep-lane", "--length-s", length, "--scenario",
+               str(scenario), "--out", str(out)])  # fmt: skip
+    assert rc == 2
+    assert "--length-s" in _error_line(capsys)
+    assert not out.exists()
+
+
+@pytest.mark.sumo
+def test_length_replaces_the_scenario_episode_length(work: Path, scenario: Path) -> None:
+    out, tmp = work / "out-short", work / "tmp-short"
+    tmp.mkdir()
+    res = cli("evaluate", "--policy", "keep-lane", "--scenario", str(scenario), "--episodes",
+              "1", "--length-s", "3", "--out", str(out), tmp=tmp)  # fmt: skip
+    assert res.returncode == 0, res.stderr
+    assert pd.read_csv(out / "evaluation.csv")["sim_time_s"].tolist() == pytest.approx([3.0])
+    meta = yaml.safe_load((out / "evaluation.yaml").read_text(encoding="utf-8"))
+    assert meta["episode_length_s"] == 3.0
+
+
 def test_report_of_an_empty_folder(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     assert main(["report", str(tmp_path)]) == 2
     assert "trajectory.csv" in _error_line(capsys)

@@ -1,9 +1,11 @@
 """``sumo_rl_drive/HighwayCruise-v0``: highway cruising on a SUMO ring (SPEC §2-4).
 
 One ``step`` is one co-simulation step: the action ``(a_x, a_y) ∈ [-1, 1]²`` is scaled
-to a local-frame acceleration [m/s²], the controller and vehicle model move the ego, the
-bridge writes its pose into SUMO and advances it, and the env reads the surroundings,
-checks collision and leaving the road, and scores the step with the scenario's reward.
+to a local-frame acceleration [m/s²] (``a_y`` mirrored in right-hand traffic, like the
+observation: see :mod:`sumo_rl_drive.env.observation`), the controller and vehicle model
+move the ego, the bridge writes its pose into SUMO and advances it, and the env reads the
+surroundings, checks collision and leaving the road, and scores the step with the
+scenario's reward.
 """
 
 from __future__ import annotations
@@ -21,6 +23,7 @@ from sumo_rl_drive.env.observation import (
     OBS_SIZE,
     Surroundings,
     build_observation,
+    lateral_sign,
     surroundings,
     wrap_angle,
 )
@@ -77,7 +80,9 @@ class HighwayCruiseEnv(gym.Env[np.ndarray, np.ndarray]):
         self.ego = EgoVehicle(KinematicBicycle(self.params))
         scale = self.scenario.ego.action_scale
         self.action_scale = np.array([scale.accel_x, scale.accel_y])  # [m/s²]
-        self._scale_x, self._scale_y = float(scale.accel_x), float(scale.accel_y)
+        self.lateral_sign = lateral_sign(self.geometry)  # +1 left-hand, -1 right-hand
+        self._scale_x = float(scale.accel_x)
+        self._scale_y = self.lateral_sign * float(scale.accel_y)  # to the ego's left
         self.dt = self.scenario.episode.step_length_s
         self.max_steps = self.scenario.episode.max_steps
         self.action_space = gym.spaces.Box(-1.0, 1.0, shape=(2,), dtype=np.float32)

@@ -13,6 +13,11 @@ slice       count  item                                            scaling
                    x, y (ego frame, centre to centre), relative    (2 lanes), / 20 m/s
                    speed (theirs − ego's); empty slots all zero
 ==========  =====  ==============================================  ===================
+
+The lateral axis is the driving side's: in right-hand traffic every lateral quantity
+(heading error, v_y, car y, the ray order) is mirrored, so that the passing lane lies to
+the right as in the paper's left-hand traffic and one policy drives on both sides (the
+env mirrors the lateral action to match). In left-hand traffic nothing changes.
 """
 
 from __future__ import annotations
@@ -57,6 +62,12 @@ class Surroundings:
     leader_gap_m: float  # bumper gap to the nearest car ahead in the ego's lane, inf if none
 
 
+def lateral_sign(geometry: RoadGeometry) -> float:
+    """+1 in left-hand traffic, -1 in right-hand: the observation's and the action's
+    lateral axis relative to the ego's left (see the module docstring)."""
+    return 1.0 if geometry.lefthand else -1.0
+
+
 def wrap_angle(a: float) -> float:
     """Angle wrapped to [-π, π) [rad]."""
     return (a + math.pi) % (2 * math.pi) - math.pi
@@ -93,21 +104,20 @@ def build_observation(
     geometry: RoadGeometry, ego: VehicleState, proj: Projection, near: Surroundings
 ) -> np.ndarray:
     """The scaled observation vector, float32 of shape (OBS_SIZE,)."""
+    side = lateral_sign(geometry)
     obs = np.zeros(OBS_SIZE, dtype=np.float32)
-    obs[0] = wrap_angle(ego.yaw - proj.road_heading) / HEADING_SCALE
+    obs[0] = side * wrap_angle(ego.yaw - proj.road_heading) / HEADING_SCALE
     obs[1] = ego.v_x / VX_SCALE
-    obs[2] = ego.v_y / VY_SCALE
+    obs[2] = side * ego.v_y / VY_SCALE
     obs[3] = geometry.lane_offset(proj.d)
-    obs[4 : 4 + N_RAYS] = (
-        geometry.ray_distances(ego.x, ego.y, ego.yaw, RAY_ANGLES, RAY_RANGE_M, s=proj.s)
-        / RAY_RANGE_M
-    )
+    rays = geometry.ray_distances(ego.x, ego.y, ego.yaw, RAY_ANGLES, RAY_RANGE_M, s=proj.s)
+    obs[4 : 4 + N_RAYS] = (rays if side > 0 else rays[::-1]) / RAY_RANGE_M
     n = len(near.ids)
     if n:
         cars = np.zeros((n, 4))
         cars[:, 0] = 1.0
         cars[:, 1] = near.xy[:, 0] / X_SCALE
-        cars[:, 2] = near.xy[:, 1] / Y_SCALE
+        cars[:, 2] = side * near.xy[:, 1] / Y_SCALE
         cars[:, 3] = near.rel_speed / REL_SPEED_SCALE
         obs[4 + N_RAYS : 4 + N_RAYS + 4 * n] = cars.ravel()
     np.clip(obs, -CLIP, CLIP, out=obs)

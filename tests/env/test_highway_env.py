@@ -474,3 +474,19 @@ def test_corrupt_network_files_give_clear_errors(tmp_path, highway_dict):
         assert Path(path).name in msg and "\n" not in msg, msg
     assert "closed ring" in results[str(tmp_path / "no-connections.net.xml")][1]
     assert "not a SUMO network" in results[str(tmp_path / "garbage.net.xml")][1]
+
+
+@pytest.mark.parametrize("route", ["highway.yaml", "highway-righthand.yaml"])
+def test_a_positive_lateral_action_steers_toward_the_traveling_side(make, route):
+    """The lateral action is the driving side's (mirrored in right-hand traffic), so the
+    same action means the same manoeuvre on both sides."""
+    env = make(str(ROOT / "routes" / route), action_frame="road")
+    moved = {}
+    for u_y in (0.2, -0.2):  # 1.2 m/s² for 0.8 s: ~0.4 m, within the 0.85 m to the edge
+        _, info = env.reset(seed=5)
+        p0 = info["lane_offset"]
+        for _ in range(8):
+            _, _, terminated, _, info = env.step(np.array([0.0, u_y], dtype=np.float32))
+            assert not terminated, info
+        moved[u_y] = info["lane_offset"] - p0
+    assert moved[0.2] < -0.05 and moved[-0.2] > 0.05, moved  # p: -1 at the traveling-side edge

@@ -191,3 +191,23 @@ def test_observation_lies_in_the_env_space(left_geometry):
         }
         obs = build_observation(g, st, g.project(x, y), surroundings(st, EGO_LEN, 0, cars))
         assert space.contains(obs)
+
+
+def test_right_hand_traffic_mirrors_the_lateral_axis(right_geometry):
+    """Heading error, v_y, the rays' order and car y flip; the rest is as in left-hand."""
+    g = right_geometry
+    x, y, h = g.point_at(300.0, g.lane_centre_d(0))
+    st = ego(x, y, h + 0.05, 30.0, steer=0.1)
+    c, s = math.cos(h), math.sin(h)
+    cars = {"left": car(x + 20 * c - 3.5 * s, y + 20 * s + 3.5 * c, h, 35.0, lane=1)}
+    proj = g.project(st.x, st.y)
+    near = surroundings(st, EGO_LEN, 0, cars)
+    obs = build_observation(g, st, proj, near)
+    err = ob.wrap_angle(st.yaw - proj.road_heading)
+    assert obs[0] == pytest.approx(-err / ob.HEADING_SCALE, rel=1e-5)
+    assert obs[2] == pytest.approx(-st.v_y / ob.VY_SCALE, rel=1e-5)
+    assert obs[3] == pytest.approx(-0.5, abs=1e-3)  # traveling lane: p is side-normalised
+    rays = g.ray_distances(st.x, st.y, st.yaw, ob.RAY_ANGLES, 200.0)
+    np.testing.assert_allclose(obs[4:14], rays[::-1] / 200.0, rtol=1e-6)
+    assert near.xy[0, 1] > 2.0  # the passing-lane car is to the ego's left ...
+    assert obs[16] == pytest.approx(-near.xy[0, 1] / ob.Y_SCALE, rel=1e-6)  # ... seen right

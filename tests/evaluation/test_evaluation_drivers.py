@@ -14,8 +14,9 @@ ROOT = Path(__file__).resolve().parents[2]
 
 
 @pytest.mark.sumo
-def test_keep_lane_driver_stays_in_the_traveling_lane_through_the_curves() -> None:
-    sc = load_scenario(ROOT / "routes" / "highway.yaml")
+@pytest.mark.parametrize("route", ["highway.yaml", "highway-righthand.yaml"])
+def test_keep_lane_driver_stays_in_the_traveling_lane_through_the_curves(route: str) -> None:
+    sc = load_scenario(ROOT / "routes" / route)
     sc = sc.model_copy(update={"episode": sc.episode.model_copy(update={"length_s": 60.0})})
     env = HighwayCruiseEnv(sc)
     driver = LaneKeepingDriver(lane=0)

@@ -27,6 +27,11 @@ SPEED_EPS_MS = 1e-3
 LANE_HALF_WIDTH_M = 1.75
 """[m] half a lane: other cars with |y| below this are in the ego's lane band (for TTC)."""
 
+CUT_IN_BAND_M = 2.6
+"""[m] cars behind with |y| below this count for ``rear_ttc_s``: from a lane centre (3.5 m
+off) the ego is ~0.9 m into a lane change, still able to go back, when a car behind in
+the lane it moves to enters the band."""
+
 
 @dataclass(frozen=True)
 class StepData:
@@ -96,6 +101,22 @@ def min_ttc_s(data: StepData) -> float:
     return best
 
 
+def rear_ttc_s(data: StepData) -> float:
+    """Smallest time-to-collision [s] of a car closing from behind within the cut-in band;
+    inf if none.
+
+    ``TTC_k = -x_k / Δv_k`` (centre to centre, as :func:`min_ttc_s`) for cars with
+    ``x_k < 0``, ``|y_k| < CUT_IN_BAND_M`` and ``Δv_k > 0``: it falls when the ego moves
+    into a lane in front of a faster car, before the two overlap.
+    """
+    best = math.inf
+    xy = data.others_xy.reshape(-1, 2).tolist()
+    for (x, y), dv in zip(xy, data.others_rel_speed.reshape(-1).tolist(), strict=True):
+        if x < 0.0 and abs(y) < CUT_IN_BAND_M and dv > 0.0:
+            best = min(best, -x / dv)
+    return best
+
+
 ITEMS: dict[str, Item] = {
     it.name: it
     for it in (
@@ -151,6 +172,12 @@ ITEMS: dict[str, Item] = {
             "min time-to-collision with closing cars ahead, |y| < 1.75 m (inf if none)",
             "s",
             min_ttc_s,
+        ),
+        Item(
+            "rear_ttc_s",
+            "min time-to-collision with closing cars behind, |y| < 2.6 m (inf if none)",
+            "s",
+            rear_ttc_s,
         ),
     )
 }

@@ -84,9 +84,30 @@ footprint crossing an edge, p ≈ ±0.74) otherwise ends the episode with e1 ≈
 terminal reward of ~30: a cheap way out. Here e5 = exp(-0.25/0.05) ≈ 0.007 at the edge.
 """
 
+HIGHWAY_CUT_IN: dict[str, Any] = {
+    "gamma": 0.99,
+    "terms": [
+        *HIGHWAY_EDGE_MARGIN["terms"],
+        {
+            "item": "rear_ttc_s",
+            "function": "lower_threshold",
+            "params": {"tau": 3.0, "alpha": 2.0},
+        },
+    ],
+}
+"""The edge-margin preset plus a term against cutting in front of faster cars.
+
+Not in the paper. Its risk term hardly sees a 130 km/h car 13 m behind in the lane the
+ego moves to until they are side by side (exp(-(13²/400 + 2.5²/3)) = 0.08 at 2.5 m),
+and the policy, at its variance floor (σ 0.2), never tries waiting. Here a car closing
+from behind gives e = exp(-(TTC - 3)²/2) once the ego is ~0.9 m into the change: 0.61 at
+TTC 2 s, 0.23 at 1.3 s, while the change can still be undone.
+"""
+
 PRESETS: dict[str, dict[str, Any]] = {
     "highway-paper": HIGHWAY_PAPER,
     "circuit-paper": CIRCUIT_PAPER,
     "highway-edge-margin": HIGHWAY_EDGE_MARGIN,
+    "highway-cut-in": HIGHWAY_CUT_IN,
 }
 """Every preset by the name a scenario file uses (``reward: highway-paper``)."""

@@ -82,6 +82,7 @@ def test_registry_has_the_items_with_descriptions_and_units() -> None:
         "leader_gap_m",
         "time_headway_s",
         "min_ttc_s",
+        "rear_ttc_s",
     }
     assert required <= set(ITEMS)
     data = step(**cars((30.0, 0.0, -5.0)), leader_gap_m=25.0)
@@ -151,6 +152,21 @@ def test_min_ttc() -> None:
     )
     assert item("min_ttc_s", data) == pytest.approx(4.0)
     assert item("min_ttc_s", step(**cars((15.0, 0.0, 1.0)))) == math.inf
+
+
+def test_rear_ttc() -> None:
+    assert item("rear_ttc_s", step()) == math.inf
+    data = step(
+        **cars(
+            (-13.0, 2.5, 10.0),  # behind, in the band, closing at 10 m/s -> 1.3 s
+            (-30.0, 0.0, 5.0),  # behind, in lane, closing at 5 m/s -> 6 s
+            (-5.0, 3.5, 20.0),  # behind but a lane away: ignored
+            (10.0, 0.0, 5.0),  # ahead: ignored
+            (-8.0, 0.0, -1.0),  # behind and falling back: ignored
+        )
+    )
+    assert item("rear_ttc_s", data) == pytest.approx(1.3)
+    assert item("rear_ttc_s", step(**cars((-5.0, 3.5, 20.0)))) == math.inf
 
 
 def test_inf_items_evaluate_sanely() -> None:

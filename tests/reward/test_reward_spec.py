@@ -281,7 +281,7 @@ def test_unknown_preset() -> None:
         load_reward("highway", source=SRC)
     assert str(err.value) == (
         f"{SRC}: unknown reward preset 'highway'; known presets: "
-        "circuit-paper, highway-edge-margin, highway-paper"
+        "circuit-paper, highway-cut-in, highway-edge-margin, highway-paper"
     )
 
 

@@ -53,7 +53,8 @@ def test_shipped_scenarios_load(path):
     for lane in (t.traveling, t.passing):
         lo, hi = lane.density_range
         assert 0 <= lo <= hi <= lane.max_density_per_km
-    assert sc.episode.max_steps == 2000
+    training_only = path.stem == "highway-curriculum"  # 30 s episodes, by design
+    assert sc.episode.max_steps == (300 if training_only else 2000)
 
 
 def test_at_least_the_four_shipped_scenarios():

@@ -25,17 +25,17 @@ def test_shipped_policy_loads_and_acts_deterministically() -> None:
 
 
 @pytest.mark.sumo
-def test_shipped_policy_drives_the_first_30_s_of_an_evaluation_episode() -> None:
+@pytest.mark.parametrize("route", ["highway.yaml", "highway-righthand.yaml"])
+def test_shipped_policy_drives_the_first_30_s_of_an_evaluation_episode(route: str) -> None:
     """Seed 1000 is evaluation episode 0 of the README table (a full 200 s there): the
     first 30 s stay on the road, collision-free, mostly in the passing lane above
     100 km/h. Fails if the env's observation or action semantics drift from the ones the
-    policy was trained with."""
+    policy was trained with; on the right-hand ring (never trained on) it fails without
+    the driving-side mirroring of observation and action."""
     from sumo_rl_drive.env.highway import HighwayCruiseEnv
 
     actor, meta = load_policy(SHIPPED)
-    env = HighwayCruiseEnv(
-        ROOT / "routes" / "highway.yaml", action_frame=meta["agent"]["action_frame"]
-    )
+    env = HighwayCruiseEnv(ROOT / "routes" / route, action_frame=meta["agent"]["action_frame"])
     try:
         obs, _ = env.reset(seed=1000)
         speeds, lanes = [], []

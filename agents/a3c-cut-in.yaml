@@ -1,6 +1,6 @@
 # agents/a3c-road-frame.yaml trained on the highway-cut-in reward: the edge-margin reward
-# times a term that falls when a faster car closes from behind within 2.6 m laterally
-# (rear time-to-collision below 3 s; see sumo_rl_drive/reward/presets.py). Made to
+# times a term that falls as the ego moves sideways toward a car that would reach it from
+# behind within 3 s (see sumo_rl_drive/reward/presets.py). Made to
 # fine-tune the shipped road-frame policy (`train --init-from agents/highway-a3c.pt`), which
 # moves to the passing lane at the start of every episode, also right in front of a
 # 130 km/h car: its risk term sees that car only once they are side by side, and its

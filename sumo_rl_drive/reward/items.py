@@ -117,6 +117,27 @@ def rear_ttc_s(data: StepData) -> float:
     return best
 
 
+REAR_TTC_GATE_S = 3.0
+"""[s] cars behind that would reach the ego within this count for ``rear_closing_lateral_m``
+(in normal following SUMO's drivers stay above ~9 s; they fall below it on cut-ins)."""
+
+
+def rear_closing_lateral_m(data: StepData) -> float:
+    """Smallest lateral distance ``|y_k|`` [m] to a car closing from behind with a
+    time-to-collision below ``REAR_TTC_GATE_S``; inf if none.
+
+    From a lane centre such a car in the next lane is ~3.5 m off; the value shrinks as
+    the ego moves toward its lane, step by step with the lateral action, so that a
+    reward on it tells how far the ego has cut in, not only that it has.
+    """
+    best = math.inf
+    xy = data.others_xy.reshape(-1, 2).tolist()
+    for (x, y), dv in zip(xy, data.others_rel_speed.reshape(-1).tolist(), strict=True):
+        if x < 0.0 and dv > 0.0 and -x < REAR_TTC_GATE_S * dv:
+            best = min(best, abs(y))
+    return best
+
+
 ITEMS: dict[str, Item] = {
     it.name: it
     for it in (
@@ -178,6 +199,12 @@ ITEMS: dict[str, Item] = {
             "min time-to-collision with closing cars behind, |y| < 2.6 m (inf if none)",
             "s",
             rear_ttc_s,
+        ),
+        Item(
+            "rear_closing_lateral_m",
+            "min |y| of cars closing from behind with TTC < 3 s (inf if none)",
+            "m",
+            rear_closing_lateral_m,
         ),
     )
 }

@@ -89,9 +89,9 @@ HIGHWAY_CUT_IN: dict[str, Any] = {
     "terms": [
         *HIGHWAY_EDGE_MARGIN["terms"],
         {
-            "item": "rear_ttc_s",
+            "item": "rear_closing_lateral_m",
             "function": "lower_threshold",
-            "params": {"tau": 3.0, "alpha": 2.0},
+            "params": {"tau": 3.3, "alpha": 1.0},
         },
     ],
 }
@@ -99,9 +99,11 @@ HIGHWAY_CUT_IN: dict[str, Any] = {
 
 Not in the paper. Its risk term hardly sees a 130 km/h car 13 m behind in the lane the
 ego moves to until they are side by side (exp(-(13²/400 + 2.5²/3)) = 0.08 at 2.5 m),
-and the policy, at its variance floor (σ 0.2), never tries waiting. Here a car closing
-from behind gives e = exp(-(TTC - 3)²/2) once the ego is ~0.9 m into the change: 0.61 at
-TTC 2 s, 0.23 at 1.3 s, while the change can still be undone.
+and the policy, at its variance floor (σ 0.2), never tries waiting. Here a car that
+would reach the ego within 3 s gives e = exp(-(3.3 - |y|)²/1) once it is less than
+3.3 m to the side: 0.91 half a metre into the lane change, 0.53 at one metre, 0.18 at
+1.5 m. It falls with each step toward that car's lane, so the lateral action itself
+moves it (a rear-TTC term, as first tried, only switches on).
 """
 
 PRESETS: dict[str, dict[str, Any]] = {

@@ -83,6 +83,7 @@ def test_registry_has_the_items_with_descriptions_and_units() -> None:
         "time_headway_s",
         "min_ttc_s",
         "rear_ttc_s",
+        "rear_closing_lateral_m",
     }
     assert required <= set(ITEMS)
     data = step(**cars((30.0, 0.0, -5.0)), leader_gap_m=25.0)
@@ -167,6 +168,21 @@ def test_rear_ttc() -> None:
     )
     assert item("rear_ttc_s", data) == pytest.approx(1.3)
     assert item("rear_ttc_s", step(**cars((-5.0, 3.5, 20.0)))) == math.inf
+
+
+def test_rear_closing_lateral() -> None:
+    assert item("rear_closing_lateral_m", step()) == math.inf
+    data = step(
+        **cars(
+            (-13.0, 2.5, 10.0),  # TTC 1.3 s: counts, 2.5 m to the side
+            (-20.0, -3.2, 10.0),  # TTC 2 s on the other side: counts, 3.2 m
+            (-40.0, 0.0, 10.0),  # TTC 4 s: ignored
+            (-8.0, 0.0, -1.0),  # falling back: ignored
+            (5.0, 0.5, 5.0),  # ahead: ignored
+        )
+    )
+    assert item("rear_closing_lateral_m", data) == pytest.approx(2.5)
+    assert item("rear_closing_lateral_m", step(**cars((-40.0, 0.0, 10.0)))) == math.inf
 
 
 def test_inf_items_evaluate_sanely() -> None:

@@ -118,17 +118,19 @@ def test_edge_margin_preset_is_the_paper_preset_plus_an_edge_term() -> None:
     assert last.bind()(0.6) == 1.0
 
 
-def test_cut_in_preset_is_the_edge_margin_preset_plus_a_rear_ttc_term() -> None:
+def test_cut_in_preset_is_the_edge_margin_preset_plus_a_rear_closing_term() -> None:
     edge = load_reward("highway-edge-margin")
     cut_in = load_reward("highway-cut-in")
     assert cut_in.terms[:-1] == edge.terms
     last = cut_in.terms[-1]
-    assert (last.item, last.function) == ("rear_ttc_s", "lower_threshold")
-    assert last.bind()(INF) == 1.0 and last.bind()(3.0) == 1.0  # no car closing, or in time
-    assert last.bind()(1.3) == pytest.approx(math.exp(-(1.7**2) / 2.0))  # ~0.24
+    assert (last.item, last.function) == ("rear_closing_lateral_m", "lower_threshold")
+    assert last.bind()(INF) == 1.0 and last.bind()(3.5) == 1.0  # none, or a lane away
     # a 130 km/h car 13 m behind, the ego 1 m into the lane change at 100 km/h
     behind = np.array([[-13.0, 2.5]])
     data = StepData(100.0, 0.5, 0.2, 0.0, 0.0, 0.0, 0.0, 0.0, 0.1, behind, np.array([8.3]), INF)
     e = cut_in.evaluate(data).evaluation
-    assert e["e6_rear_ttc_s"] == pytest.approx(math.exp(-((13.0 / 8.3 - 3.0) ** 2) / 2.0))
-    assert e["e6_rear_ttc_s"] < 0.4 < e["e4_risk"]  # the risk term hardly sees it yet
+    assert e["e6_rear_closing_lateral_m"] == pytest.approx(math.exp(-(0.8**2)))  # 0.53
+    assert e["e6_rear_closing_lateral_m"] < 0.6 < e["e4_risk"]  # the risk term hardly sees it
+    further = StepData(100.0, 0.5, 0.3, 0.0, 0.0, 0.0, 0.0, 0.0, 0.1, behind / [1, 1.25],
+                       np.array([8.3]), INF)  # fmt: skip
+    assert cut_in.evaluate(further).evaluation["e6_rear_closing_lateral_m"] < 0.3  # 2 m off

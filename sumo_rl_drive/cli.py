@@ -182,6 +182,11 @@ def build_parser() -> argparse.ArgumentParser:
     ev.add_argument("--episodes", type=int, default=10)
     ev.add_argument("--seed", type=int, default=1000)
     ev.add_argument("--length-s", type=float, help="episode length [s] instead of the scenario's")
+    ev.add_argument(
+        "--guard",
+        action="store_true",
+        help="veto lane changes in front of faster cars (a rule, reported as POLICY+guard)",
+    )
     ev.add_argument("--out", required=True)
     ev.set_defaults(func=_evaluate)
     return p

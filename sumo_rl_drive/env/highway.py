@@ -147,8 +147,7 @@ class HighwayCruiseEnv(gym.Env[np.ndarray, np.ndarray]):
             snap = self.bridge.step(0.0, 0.0, 0.0)
             a_x, a_y = self._adopt_sumo_ego(snap)
         else:
-            if self._curvature is not None:
-                a_y += self._road_centripetal_accel()
+            a_y += self.frame_lateral_accel()
             state = self.ego.step(a_x, a_y, self.dt)
             snap = self.bridge.step(state.x, state.y, state.yaw)
         self._steps += 1
@@ -237,10 +236,12 @@ class HighwayCruiseEnv(gym.Env[np.ndarray, np.ndarray]):
         )
         return a_x, a_y
 
-    def _road_centripetal_accel(self) -> float:
-        """``v²·κ`` of the road at the ego [m/s², + to the left]. (Read further ahead,
-        the turn-in starts early and the car cuts into the inside lane.)"""
-        assert self._curvature is not None
+    def frame_lateral_accel(self) -> float:
+        """What the action frame adds to the scaled ``a_y`` now [m/s², + to the left]: the
+        road's ``v²·κ`` at the ego in the road frame, 0 in the vehicle frame. (Read further
+        ahead, the turn-in starts early and the car cuts into the inside lane.)"""
+        if self._curvature is None:
+            return 0.0
         s_table, k_table = self._curvature
         v = self.ego.state.speed
         k = np.interp(self._ring_s, s_table, k_table, period=self.geometry.length)

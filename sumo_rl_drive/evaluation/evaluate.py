@@ -20,6 +20,7 @@ import yaml
 from sumo_rl_drive.env.highway import HighwayCruiseEnv
 from sumo_rl_drive.errors import ConfigError
 from sumo_rl_drive.evaluation.drivers import LaneKeepingDriver
+from sumo_rl_drive.evaluation.guard import CutInGuard
 from sumo_rl_drive.evaluation.metrics import METRIC_COLUMNS, episode_metrics
 from sumo_rl_drive.report.csv_log import CsvLog
 from sumo_rl_drive.scenario import CAR_LENGTH_M, load_scenario
@@ -72,14 +73,18 @@ def evaluate(
     out_dir: Path,
     checkpoint: str | None = None,
     length_s: float | None = None,
+    guard: bool = False,
 ) -> pd.DataFrame:
     """Run ``episodes`` episodes and write the CSVs; returns the per-episode table.
 
     ``length_s`` replaces the scenario's episode length (e.g. many short episodes to
-    measure how policies handle the starts).
+    measure how policies handle the starts). ``guard`` puts a :class:`CutInGuard` between
+    the policy and the env; the tables then name the policy ``POLICY+guard``.
     """
     if episodes < 1:
         raise ConfigError(f"--episodes: {episodes} must be >= 1")
+    if guard and policy == "sumo":
+        raise ConfigError("--guard: SUMO drives the ego itself with --policy sumo")
     sc = load_scenario(scenario_file)
     if length_s is not None:
         if not (math.isfinite(length_s) and sc.episode.step_length_s <= length_s <= 1e6):
@@ -88,6 +93,8 @@ def evaluate(
             )
         sc = sc.model_copy(update={"episode": sc.episode.model_copy(update={"length_s": length_s})})
     act, frame = make_actor(policy, checkpoint, seed)
+    cut_in_guard = CutInGuard() if guard else None
+    label = f"{policy}+guard" if guard else policy
     env = HighwayCruiseEnv(
         sc, ego_driver="sumo" if policy == "sumo" else "policy", action_frame=frame
     )
@@ -110,15 +117,16 @@ def evaluate(
             for k in range(episodes):
                 if policy == "random":  # episode k's actions depend only on seed + k
                     act, _ = make_actor(policy, None, seed + k)
-                ego, cars = _run_episode(env, act, seed + k, k, traj_log)
-                row = {"policy": policy, "episode": k, "seed": seed + k}
+                ego, cars = _run_episode(env, _guarded(act, cut_in_guard), seed + k, k, traj_log)
+                row = {"policy": label, "episode": k, "seed": seed + k}
                 row.update(episode_metrics(ego, cars, env.dt, env.geometry.length))
                 ev_log.write(row)
                 rows.append(row)
     finally:
         env.close()
     meta = {
-        "policy": policy,
+        "policy": label,
+        "guard_override_steps": cut_in_guard.overrides if cut_in_guard else None,
         "checkpoint": checkpoint,
         "action_frame": frame,
         "scenario": str(Path(scenario_file).resolve()),
@@ -134,6 +142,13 @@ def evaluate(
     table = pd.DataFrame(rows, columns=EVALUATION_COLUMNS)
     summarize(table).to_csv(out_dir / "summary.csv", index=False)
     return table
+
+
+def _guarded(act: Actor, guard: CutInGuard | None) -> Actor:
+    """``act`` with its actions passed through ``guard`` (if any)."""
+    if guard is None:
+        return act
+    return lambda obs, env: guard.filter(act(obs, env), env)
 
 
 def _run_episode(
@@ -229,7 +244,7 @@ def format_summary(summary: pd.DataFrame) -> str:
 def run_evaluation_cli(a: argparse.Namespace) -> int:
     """The ``evaluate`` command."""
     out = Path(a.out)
-    evaluate(a.policy, a.scenario, a.episodes, a.seed, out, a.checkpoint, a.length_s)
+    evaluate(a.policy, a.scenario, a.episodes, a.seed, out, a.checkpoint, a.length_s, a.guard)
     print(format_summary(pd.read_csv(out / "summary.csv")))
     print(f"wrote {out / 'evaluation.csv'}, {out / 'summary.csv'}, {out / 'trajectory.csv'}")
     return 0

@@ -243,6 +243,27 @@ def test_length_replaces_the_scenario_episode_length(work: Path, scenario: Path)
     assert meta["episode_length_s"] == 3.0
 
 
+def test_guard_needs_a_policy_that_drives(
+    tmp_path: Path, scenario: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    rc = main(["evaluate", "--policy", "sumo", "--guard", "--scenario", str(scenario),
+               "--out", str(tmp_path / "out")])  # fmt: skip
+    assert rc == 2
+    assert "--guard" in _error_line(capsys)
+
+
+@pytest.mark.sumo
+def test_guarded_policy_is_reported_as_such(work: Path, scenario: Path) -> None:
+    out, tmp = work / "out-guard", work / "tmp-guard"
+    tmp.mkdir()
+    res = cli("evaluate", "--policy", "random", "--guard", "--scenario", str(scenario),
+              "--episodes", "2", "--out", str(out), tmp=tmp)  # fmt: skip
+    assert res.returncode == 0, res.stderr
+    assert set(pd.read_csv(out / "evaluation.csv")["policy"]) == {"random+guard"}
+    meta = yaml.safe_load((out / "evaluation.yaml").read_text(encoding="utf-8"))
+    assert meta["policy"] == "random+guard" and meta["guard_override_steps"] >= 0
+
+
 def test_report_of_an_empty_folder(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     assert main(["report", str(tmp_path)]) == 2
     assert "trajectory.csv" in _error_line(capsys)

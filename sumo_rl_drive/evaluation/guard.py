@@ -1,0 +1,69 @@
+"""A cut-in guard: a rule that vetoes lane changes in front of faster cars.
+
+Not part of any policy. ``evaluate --guard`` puts it between a policy and the env: while
+the ego moves toward the other lane and a car there is alongside, would reach the ego
+from behind within ``gate_s``, or would be reached ahead within ``gate_s``, the lateral
+action is replaced by lane keeping in the ego's own lane, and the longitudinal one by
+the lower of the policy's and car following (IDM) behind the ego's leader. Once the
+ego's centre has crossed into the other lane it no longer intervenes. The evaluation
+reports the policy as ``NAME+guard`` and counts the steps it overrode.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from sumo_rl_drive.env.highway import HighwayCruiseEnv
+from sumo_rl_drive.evaluation.drivers import LaneKeepingDriver
+from sumo_rl_drive.scenario import CAR_LENGTH_M
+
+
+class CutInGuard:
+    """Holds the ego in its lane while a lane change would cut in front of a faster car."""
+
+    def __init__(
+        self,
+        gate_s: float = 3.0,  # a car behind closer than this in time blocks the change [s]
+        alongside_m: float = 7.0,  # |x| below this (centres) counts as alongside [m]
+        moving_mps: float = 0.2,  # lateral speed toward the other lane that starts a change
+        drift_m: float = 0.3,  # offset from the lane centre toward the other lane, also
+    ) -> None:
+        self.gate_s, self.alongside_m = gate_s, alongside_m
+        self.moving_mps, self.drift_m = moving_mps, drift_m
+        self.keep = (LaneKeepingDriver(lane=0), LaneKeepingDriver(lane=1))
+        self.overrides = 0  # steps whose lateral action was replaced
+
+    def blocked_lane(self, env: HighwayCruiseEnv) -> int | None:
+        """The ego's lane if it is moving toward the other lane in front of a car there."""
+        g, st, near = env.geometry, env.ego.state, env.surroundings
+        if near is None:
+            return None
+        proj = g.project(st.x, st.y)
+        lane = 0 if g.lane_offset(proj.d) < 0 else 1
+        here = g.lane_centre_d(lane)
+        toward = math.copysign(1.0, g.lane_centre_d(1 - lane) - here)
+        d_dot = st.speed * math.sin(st.yaw - proj.road_heading)
+        if toward * d_dot < self.moving_mps and toward * (proj.d - here) < self.drift_m:
+            return None
+        for (x, _), dv, car_lane in zip(near.xy, near.rel_speed, near.lanes, strict=False):
+            if car_lane == lane:
+                continue
+            gap = abs(x) - (env.params.length + CAR_LENGTH_M) / 2  # bumper to bumper [m]
+            closing = dv > 0 if x < 0 else dv < 0  # from behind, or a slower car ahead
+            if abs(x) < self.alongside_m or (closing and gap < self.gate_s * abs(dv)):
+                return lane
+        return None
+
+    def filter(self, action: np.ndarray, env: HighwayCruiseEnv) -> np.ndarray:
+        """``action``, or lane keeping and at most IDM's acceleration if blocked."""
+        lane = self.blocked_lane(env)
+        if lane is None:
+            return action
+        self.overrides += 1
+        a_x, a_y = self.keep[lane].accelerations(env)
+        a_y -= env.frame_lateral_accel()  # the env adds it back
+        u_x = min(float(action[0]), a_x / float(env.action_scale[0]))
+        u_y = env.lateral_sign * a_y / float(env.action_scale[1])
+        return np.clip(np.array([u_x, u_y]), -1.0, 1.0).astype(np.float32)

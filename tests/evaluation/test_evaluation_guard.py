@@ -1,0 +1,97 @@
+"""The cut-in guard on hand-built situations (the shipped ring's geometry, no SUMO)."""
+
+from __future__ import annotations
+
+import math
+from types import SimpleNamespace
+from typing import Any
+
+import numpy as np
+import pytest
+
+from sumo_rl_drive.env.observation import surroundings
+from sumo_rl_drive.evaluation.guard import CutInGuard
+from sumo_rl_drive.sim.bridge import CarState
+from sumo_rl_drive.vehicle.model import VehicleState
+
+EGO_LEN = 4.8  # [m]
+SPEED = 30.0  # ego speed [m/s]
+POLICY_ACTION = np.array([0.5, -0.8], dtype=np.float32)  # accelerate, steer to the right
+
+
+def situation(geometry: Any, ego_d: float, drift: float, *others: tuple[float, int, float]) -> Any:
+    """A stand-in env on the south straight: the ego ``ego_d`` off the centreline, heading
+    ``drift`` rad off the road; others as (ring distance from the ego [m], lane, speed)."""
+    g = geometry
+    s0 = g.project(100.0, -198.25).s
+    x, y, h = g.point_at(s0, ego_d)
+    ego = VehicleState(x, y, h + drift, SPEED)
+    cars = {}
+    for k, (ds, lane, speed) in enumerate(others):
+        cx, cy, ch = g.point_at(s0 + ds, g.lane_centre_d(lane))
+        cars[f"c{k}"] = CarState(cx + 2.5 * math.cos(ch), cy + 2.5 * math.sin(ch), ch, speed, lane)
+    lane = 0 if g.lane_offset(ego_d) < 0 else 1
+    return SimpleNamespace(
+        geometry=g,
+        ego=SimpleNamespace(state=ego),
+        surroundings=surroundings(ego, EGO_LEN, lane, cars),
+        params=SimpleNamespace(length=EGO_LEN),
+        lateral_sign=1.0,
+        action_scale=np.array([3.0, 6.0]),
+        frame_lateral_accel=lambda: 0.0,
+    )
+
+
+@pytest.fixture
+def g(left_geometry: Any) -> Any:
+    return left_geometry
+
+
+def toward_passing(g: Any) -> float:
+    """A heading offset that moves the ego toward the passing lane (right, left-hand)."""
+    return math.copysign(0.05, g.lane_centre_d(1) - g.lane_centre_d(0))
+
+
+def test_a_change_in_front_of_a_closing_car_is_vetoed(g: Any) -> None:
+    env = situation(g, g.lane_centre_d(0), toward_passing(g), (-13.0, 1, SPEED + 10.0))
+    guard = CutInGuard()
+    assert guard.blocked_lane(env) == 0
+    action = guard.filter(POLICY_ACTION, env)
+    assert g.lane_centre_d(1) < 0  # left-hand: the passing lane is to the right ...
+    assert action[1] > 0  # ... so keeping the lane steers left, against the policy's -0.8
+    assert action[0] <= POLICY_ACTION[0]
+    assert guard.overrides == 1
+
+
+def test_a_car_far_enough_behind_does_not_block(g: Any) -> None:
+    env = situation(g, g.lane_centre_d(0), toward_passing(g), (-60.0, 1, SPEED + 10.0))
+    guard = CutInGuard()
+    assert guard.blocked_lane(env) is None
+    np.testing.assert_array_equal(guard.filter(POLICY_ACTION, env), POLICY_ACTION)
+    assert guard.overrides == 0
+
+
+def test_no_lane_change_no_veto_even_with_a_car_alongside(g: Any) -> None:
+    env = situation(g, g.lane_centre_d(0), 0.0, (0.0, 1, SPEED + 10.0))
+    assert CutInGuard().blocked_lane(env) is None
+
+
+def test_a_car_alongside_or_a_slower_car_just_ahead_blocks(g: Any) -> None:
+    alongside = situation(g, g.lane_centre_d(0), toward_passing(g), (3.0, 1, SPEED))
+    assert CutInGuard().blocked_lane(alongside) == 0
+    ahead = situation(g, g.lane_centre_d(0), toward_passing(g), (20.0, 1, SPEED - 8.0))
+    assert CutInGuard().blocked_lane(ahead) == 0  # gap 15 m, reached in 1.9 s
+
+
+def test_once_across_the_guard_lets_the_change_finish(g: Any) -> None:
+    past_middle = g.lane_centre_d(1) * 0.3  # the ego's centre already in the passing lane
+    env = situation(g, past_middle, toward_passing(g), (-13.0, 1, SPEED + 10.0))
+    assert CutInGuard().blocked_lane(env) is None
+
+
+def test_held_behind_a_slow_leader_it_brakes(g: Any) -> None:
+    env = situation(
+        g, g.lane_centre_d(0), toward_passing(g), (-13.0, 1, SPEED + 10.0), (12.0, 0, 25.0)
+    )
+    action = CutInGuard().filter(POLICY_ACTION, env)
+    assert action[0] < 0  # IDM brakes for the car 7 m ahead closing at 5 m/s

@@ -207,27 +207,24 @@ def test_a3c_missing_checkpoint(
     assert "nope.pt" in _error_line(capsys)
 
 
-@pytest.mark.parametrize("episodes", ["0", "-3"])
-def test_episodes_must_be_positive(
-    episodes: str, tmp_path: Path, scenario: Path, capsys: pytest.CaptureFixture[str]
+@pytest.mark.parametrize(
+    ("option", "value"),
+    [
+        ("--episodes", "0"),
+        ("--episodes", "-3"),
+        ("--length-s", "0"),
+        ("--length-s", "nan"),
+        ("--length-s", "0.05"),  # shorter than one 0.1 s step
+    ],
+)
+def test_bad_numbers_stop_before_anything_is_written(
+    option: str, value: str, tmp_path: Path, scenario: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:
     out = tmp_path / "out"
-    rc = main(["evaluate", "--policy", "keep-lane", "--episodes", episodes, "--scenario",
+    rc = main(["evaluate", "--policy", "keep-lane", option, value, "--scenario",
                str(scenario), "--out", str(out)])  # fmt: skip
     assert rc == 2
-    assert "--episodes" in _error_line(capsys)
-    assert not out.exists()
-
-
-@pytest.mark.parametrize("length", ["0", "nan", "0.05"])
-def test_length_must_hold_a_step(
-    length: str, tmp_path: Path, scenario: Path, capsys: pytest.CaptureFixture[str]
-) -> None:
-    out = tmp_path / "out"
-    rc = main(["evaluate", "--policy", "keep-lane", "--length-s", length, "--scenario",
-               str(scenario), "--out", str(out)])  # fmt: skip
-    assert rc == 2
-    assert "--length-s" in _error_line(capsys)
+    assert option in _error_line(capsys)
     assert not out.exists()
 
 

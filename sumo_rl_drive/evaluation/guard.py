@@ -27,8 +27,9 @@ class CutInGuard:
         self,
         gate_s: float = 3.0,  # a car behind closer than this in time blocks the change [s]
         alongside_m: float = 7.0,  # |x| below this (centres) counts as alongside [m]
-        moving_mps: float = 0.2,  # lateral speed toward the other lane that starts a change
-        drift_m: float = 0.3,  # offset from the lane centre toward the other lane, also
+        # a lane change has started once the ego moves toward the other lane this fast [m/s]
+        moving_mps: float = 0.2,
+        drift_m: float = 0.3,  # ... or is this far off its lane centre toward it [m]
     ) -> None:
         self.gate_s, self.alongside_m = gate_s, alongside_m
         self.moving_mps, self.drift_m = moving_mps, drift_m

@@ -165,4 +165,6 @@ def _describe(exc: ValidationError) -> str:
         allowed = ", ".join(AgentConfig.model_fields)
         return f"unknown field '{field}' (allowed: {allowed})"
     more = f" (+{exc.error_count() - 1} more)" if exc.error_count() > 1 else ""
+    if not err["loc"]:  # a check across fields: its message names them, the input is all
+        return f"{err['msg'].removeprefix('Value error, ')}{more}"
     return f"field '{field}': {err['msg']}, got {err.get('input')!r}{more}"

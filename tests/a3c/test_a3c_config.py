@@ -73,6 +73,14 @@ def test_bad_field_names_file_field_and_what_is_allowed(
     assert allowed in message
 
 
+def test_a_check_across_fields_names_both_not_the_whole_file(tmp_path: Path) -> None:
+    path = tmp_path / "agent.yaml"
+    path.write_text("variance_offset: 0.25\ninitial_variance: 0.09\n")
+    with pytest.raises(ConfigError) as info:
+        load_agent(path)
+    assert str(info.value) == f"{path}: initial_variance 0.09 must exceed variance_offset 0.25"
+
+
 @pytest.mark.parametrize("text", ["- 1\n- 2\n", "gamma: [0.9\n"])
 def test_not_a_mapping_or_not_yaml(tmp_path: Path, text: str) -> None:
     path = tmp_path / "agent.yaml"

@@ -17,7 +17,7 @@ import sys
 
 import numpy as np
 
-from sumo_rl_drive.a3c.checkpoint import load_policy
+from sumo_rl_drive.a3c.checkpoint import PolicyActor, load_policy
 from sumo_rl_drive.env.highway import HighwayCruiseEnv
 
 SCENARIO = "routes/highway.yaml"
@@ -26,14 +26,15 @@ SAFE = (2001, 2002, 2003, 2004, 2005)
 STEPS = 30  # 3 s
 
 
-def starts(env: HighwayCruiseEnv, policy: object, seeds: tuple[int, ...]) -> tuple[float, str]:
+def starts(env: HighwayCruiseEnv, policy: PolicyActor, seeds: tuple[int, ...]) -> tuple[float, str]:
     """Mean first-second lateral action over ``seeds`` and one outcome letter per seed."""
     lateral, ends = [], ""
     for seed in seeds:
         obs, _ = env.reset(seed=seed)
-        actions, info = [], {}
+        actions: list[float] = []
+        info: dict[str, object] = {}
         for _ in range(STEPS):
-            action = policy.act(obs)  # type: ignore[attr-defined]
+            action = policy.act(obs)
             actions.append(float(action[1]))
             obs, _, terminated, _, info = env.step(action)
             if terminated:

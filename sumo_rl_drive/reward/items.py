@@ -71,6 +71,12 @@ def _jerk(accel: float, prev: float, dt: float) -> float:
     return (accel - prev) / dt
 
 
+def _others(data: StepData) -> zip[tuple[list[float], float]]:
+    """The observed cars as ``([x, y], Δv)`` pairs, plain floats (fast one by one)."""
+    xy = data.others_xy.reshape(-1, 2).tolist()
+    return zip(xy, data.others_rel_speed.reshape(-1).tolist(), strict=True)
+
+
 def risk(data: StepData) -> float:
     """``Σ_k exp(-(x_k²/400 + y_k²/3))`` over the observed cars [1]; 0 with none."""
     total = 0.0
@@ -94,8 +100,7 @@ def min_ttc_s(data: StepData) -> float:
     ``TTC_k = x_k / -Δv_k`` for cars with ``x_k > 0``, ``|y_k| < 1.75`` m and ``Δv_k < 0``.
     """
     best = math.inf
-    xy = data.others_xy.reshape(-1, 2).tolist()
-    for (x, y), dv in zip(xy, data.others_rel_speed.reshape(-1).tolist(), strict=True):
+    for (x, y), dv in _others(data):
         if x > 0.0 and abs(y) < LANE_HALF_WIDTH_M and dv < 0.0:
             best = min(best, x / -dv)
     return best
@@ -110,8 +115,7 @@ def rear_ttc_s(data: StepData) -> float:
     into a lane in front of a faster car, before the two overlap.
     """
     best = math.inf
-    xy = data.others_xy.reshape(-1, 2).tolist()
-    for (x, y), dv in zip(xy, data.others_rel_speed.reshape(-1).tolist(), strict=True):
+    for (x, y), dv in _others(data):
         if x < 0.0 and abs(y) < CUT_IN_BAND_M and dv > 0.0:
             best = min(best, -x / dv)
     return best
@@ -131,8 +135,7 @@ def rear_closing_lateral_m(data: StepData) -> float:
     reward on it tells how far the ego has cut in, not only that it has.
     """
     best = math.inf
-    xy = data.others_xy.reshape(-1, 2).tolist()
-    for (x, y), dv in zip(xy, data.others_rel_speed.reshape(-1).tolist(), strict=True):
+    for (x, y), dv in _others(data):
         if x < 0.0 and dv > 0.0 and -x < REAR_TTC_GATE_S * dv:
             best = min(best, abs(y))
     return best

@@ -26,6 +26,7 @@ class EnvFactory:
     scenario_file: str
     reward: str | dict[str, Any] | None = None  # overrides the scenario's reward if set
     action_frame: str = "vehicle"  # see HighwayCruiseEnv
+    guard_penalty: float | None = None  # train behind the cut-in guard if set (AgentConfig)
 
     def __call__(self, seed: int) -> gymnasium.Env[Any, Any]:
         """A new env; the worker's first ``reset(seed=seed)`` seeds it and starts SUMO."""
@@ -34,7 +35,12 @@ class EnvFactory:
         sc = load_scenario(self.scenario_file)
         if self.reward is not None:
             sc = sc.model_copy(update={"reward": self.reward})
-        return HighwayCruiseEnv(sc, action_frame=self.action_frame)
+        env = HighwayCruiseEnv(sc, action_frame=self.action_frame)
+        if self.guard_penalty is None:
+            return env
+        from sumo_rl_drive.evaluation.guard import GuardedTraining
+
+        return GuardedTraining(env, self.guard_penalty)
 
 
 def versions() -> dict[str, str]:
@@ -88,7 +94,10 @@ def run_training(
     summary = train(
         TrainConfig(
             env_factory=EnvFactory(
-                str(Path(scenario).resolve()), agent_cfg.training_reward, agent_cfg.action_frame
+                str(Path(scenario).resolve()),
+                agent_cfg.training_reward,
+                agent_cfg.action_frame,
+                agent_cfg.training_guard_penalty,
             ),
             agent=agent_cfg,
             out_dir=out,

@@ -93,6 +93,14 @@ class AgentConfig(BaseModel):
         "the scenario's. Evaluation always scores with the scenario's reward.",
     )
 
+    training_guard_penalty: float | None = Field(
+        default=None,
+        ge=0.0,
+        description="Train behind the cut-in guard (sumo_rl_drive/evaluation/guard.py): "
+        "lane changes in front of a faster car are overridden by lane keeping, and each "
+        "overridden step's reward is lowered by this. null = no guard (the paper's). "
+        "Evaluation never applies it; --guard is its own option there.",
+    )
     obs_normalization: bool = Field(
         default=False,
         description="Normalise observations by their running mean and std (merged from "

@@ -7,12 +7,18 @@ action is replaced by lane keeping in the ego's own lane, and the longitudinal o
 the lower of the policy's and car following (IDM) behind the ego's leader. Once the
 ego's centre has crossed into the other lane it no longer intervenes. The evaluation
 reports the policy as ``NAME+guard`` and counts the steps it overrode.
+
+:class:`GuardedTraining` puts the same guard into a training env (agent field
+``training_guard_penalty``): the learner never crashes by cutting in, and every step the
+guard overrides costs it the penalty, so it learns not to try.
 """
 
 from __future__ import annotations
 
 import math
+from typing import Any
 
+import gymnasium
 import numpy as np
 
 from sumo_rl_drive.env.highway import HighwayCruiseEnv
@@ -68,3 +74,24 @@ class CutInGuard:
         u_x = min(float(action[0]), a_x / float(env.action_scale[0]))
         u_y = env.lateral_sign * a_y / float(env.action_scale[1])
         return np.clip(np.array([u_x, u_y]), -1.0, 1.0).astype(np.float32)
+
+
+class GuardedTraining(gymnasium.Wrapper[Any, Any, Any, Any]):
+    """A highway env behind a :class:`CutInGuard` whose overrides cost ``penalty`` each.
+
+    The policy's action goes through the guard; a step it overrode earns the env's reward
+    minus ``penalty`` and has ``info["guard_override"]`` true.
+    """
+
+    def __init__(self, env: HighwayCruiseEnv, penalty: float, guard: CutInGuard | None = None):
+        super().__init__(env)
+        self.highway, self.penalty = env, penalty
+        self.guard = guard or CutInGuard()
+
+    def step(self, action: Any) -> tuple[Any, float, bool, bool, dict[str, Any]]:
+        before = self.guard.overrides
+        safe = self.guard.filter(np.asarray(action, dtype=np.float32), self.highway)
+        obs, reward, terminated, truncated, info = self.env.step(safe)
+        overridden = self.guard.overrides > before
+        info["guard_override"] = overridden
+        return obs, float(reward) - self.penalty * overridden, terminated, truncated, info

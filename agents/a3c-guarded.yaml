@@ -1,0 +1,25 @@
+# agents/a3c-road-frame.yaml (the shipped policy's settings) trained behind the cut-in
+# guard (sumo_rl_drive/evaluation/guard.py): while the ego moves toward the other lane in
+# front of a car that is alongside or would close the gap within 3 s, the guard holds it
+# in its lane, and each step it does so costs the learner 1.0 of reward (a step earns at
+# most 1). The learner never crashes by cutting in, so instead of a rare, late collision
+# it gets a penalty on every unsafe try, right when it steers; evaluation runs without
+# the guard. Made to fine-tune the shipped policy (`train --init-from
+# agents/highway-a3c.pt`), which cuts in front of 130 km/h cars at 5 of 100 starts.
+hidden_sizes: [500, 500]
+variance_offset: 0.04
+initial_variance: 0.09
+gamma: 0.99
+t_max: 40
+lr_actor: 2.0e-4
+lr_critic: 5.0e-4
+rmsprop_alpha: 0.99
+rmsprop_eps: 1.0e-3
+entropy_beta: 1.0e-4
+max_grad_norm: 40.0
+value_loss_coef: 0.5
+checkpoint_every: 20000
+report_every: 5000
+training_reward: highway-edge-margin
+training_guard_penalty: 1.0
+action_frame: road

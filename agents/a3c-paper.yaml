@@ -15,5 +15,6 @@ value_loss_coef: 0.5       # chosen here: 0.5 * (R - V)^2, i.e. the paper's crit
 checkpoint_every: 20000    # global steps between checkpoints (~15-30 s of training here)
 report_every: 5000         # global steps between progress.csv rows
 training_reward: null      # train on the scenario's reward (highway-paper)
+training_guard_penalty: null  # chosen here: no cut-in guard while training
 obs_normalization: false   # chosen here: the env's fixed observation scaling only
 action_frame: vehicle      # the paper's: a_y is the lateral acceleration in the car's frame

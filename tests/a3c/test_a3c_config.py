@@ -57,6 +57,7 @@ def test_config_is_frozen() -> None:
         ("hidden_sizes: [500, -1]\n", "hidden_sizes.1", "greater than 0"),
         ("learning_rate: 0.1\n", "learning_rate", "allowed: hidden_sizes"),
         ("action_frame: world\n", "action_frame", "'vehicle' or 'road'"),
+        ("training_guard_penalty: -1\n", "training_guard_penalty", "greater than or equal to 0"),
     ],
 )
 def test_bad_field_names_file_field_and_what_is_allowed(

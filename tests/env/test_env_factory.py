@@ -23,3 +23,12 @@ def test_overrides_survive_pickling_for_spawned_workers() -> None:
     env = factory(seed=0)
     assert env.action_frame == "road"
     assert env.reward_spec.to_dict() == load_reward("highway-edge-margin").to_dict()
+
+
+def test_a_guard_penalty_puts_the_env_behind_the_cut_in_guard() -> None:
+    from sumo_rl_drive.evaluation.guard import GuardedTraining
+
+    factory = pickle.loads(pickle.dumps(EnvFactory(SCENARIO, None, "road", guard_penalty=0.5)))
+    env = factory(seed=0)
+    assert isinstance(env, GuardedTraining) and env.penalty == 0.5
+    assert env.highway.action_frame == "road"

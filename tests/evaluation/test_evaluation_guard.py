@@ -6,11 +6,12 @@ import math
 from types import SimpleNamespace
 from typing import Any
 
+import gymnasium
 import numpy as np
 import pytest
 
 from sumo_rl_drive.env.observation import surroundings
-from sumo_rl_drive.evaluation.guard import CutInGuard
+from sumo_rl_drive.evaluation.guard import CutInGuard, GuardedTraining
 from sumo_rl_drive.sim.bridge import CarState
 from sumo_rl_drive.vehicle.model import VehicleState
 
@@ -95,3 +96,31 @@ def test_held_behind_a_slow_leader_it_brakes(g: Any) -> None:
     )
     action = CutInGuard().filter(POLICY_ACTION, env)
     assert action[0] < 0  # IDM brakes for the car 7 m ahead closing at 5 m/s
+
+
+class StandInEnv(gymnasium.Env[np.ndarray, np.ndarray]):
+    """A highway stand-in for :class:`GuardedTraining`: one fixed situation, reward 0.5."""
+
+    action_space = gymnasium.spaces.Box(-1.0, 1.0, (2,), np.float32)
+    observation_space = gymnasium.spaces.Box(-1.0, 1.0, (1,), np.float32)
+
+    def __init__(self, situation: Any) -> None:
+        self.__dict__.update(vars(situation))
+        self.received: list[np.ndarray] = []
+
+    def step(self, action: np.ndarray) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:
+        self.received.append(action)
+        return np.zeros(1, np.float32), 0.5, False, False, {}
+
+
+def test_training_behind_the_guard_pays_the_penalty_only_when_it_overrides(g: Any) -> None:
+    closing = StandInEnv(situation(g, g.lane_centre_d(0), toward_passing(g), (-13.0, 1, 40.0)))
+    wrapped = GuardedTraining(closing, penalty=1.0)  # type: ignore[arg-type]
+    _, reward, _, _, info = wrapped.step(POLICY_ACTION)
+    assert reward == pytest.approx(-0.5) and info["guard_override"] is True
+    assert closing.received[0][1] > 0  # the env got lane keeping, not the policy's -0.8
+    free = StandInEnv(situation(g, g.lane_centre_d(0), toward_passing(g), (-60.0, 1, 40.0)))
+    wrapped = GuardedTraining(free, penalty=1.0)  # type: ignore[arg-type]
+    _, reward, _, _, info = wrapped.step(POLICY_ACTION)
+    assert reward == 0.5 and info["guard_override"] is False
+    np.testing.assert_array_equal(free.received[0], POLICY_ACTION)

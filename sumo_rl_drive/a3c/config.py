@@ -98,7 +98,8 @@ class AgentConfig(BaseModel):
         ge=0.0,
         description="Train behind the cut-in guard (sumo_rl_drive/evaluation/guard.py): "
         "lane changes in front of a faster car are overridden by lane keeping, and each "
-        "overridden step's reward is lowered by this. null = no guard (the paper's). "
+        "overridden step's reward is lowered by this times the L1 distance between the "
+        "policy's and the guard's action [1/action unit]. null = no guard (the paper's). "
         "Evaluation never applies it; --guard is its own option there.",
     )
     obs_normalization: bool = Field(

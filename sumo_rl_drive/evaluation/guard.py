@@ -9,8 +9,9 @@ ego's centre has crossed into the other lane it no longer intervenes. The evalua
 reports the policy as ``NAME+guard`` and counts the steps it overrode.
 
 :class:`GuardedTraining` puts the same guard into a training env (agent field
-``training_guard_penalty``): the learner never crashes by cutting in, and every step the
-guard overrides costs it the penalty, so it learns not to try.
+``training_guard_penalty``): the learner never crashes by cutting in, and each step the
+guard overrides costs it in proportion to how far the guard had to correct its action,
+so the policy gradient points from the attempted action toward the guard's.
 """
 
 from __future__ import annotations
@@ -77,10 +78,13 @@ class CutInGuard:
 
 
 class GuardedTraining(gymnasium.Wrapper[Any, Any, Any, Any]):
-    """A highway env behind a :class:`CutInGuard` whose overrides cost ``penalty`` each.
+    """A highway env behind a :class:`CutInGuard` that charges for its corrections.
 
-    The policy's action goes through the guard; a step it overrode earns the env's reward
-    minus ``penalty`` and has ``info["guard_override"]`` true.
+    The policy's action goes through the guard. A step the guard overrode earns the env's
+    reward minus ``penalty`` times the L1 distance between the policy's action and the
+    guard's (action units); ``info["guard_override"]`` says whether it did. A constant
+    charge per overridden step would not do: every attempt that starts a lane change is
+    overridden alike, so it would not say which action is better.
     """
 
     def __init__(self, env: HighwayCruiseEnv, penalty: float, guard: CutInGuard | None = None):
@@ -90,8 +94,9 @@ class GuardedTraining(gymnasium.Wrapper[Any, Any, Any, Any]):
 
     def step(self, action: Any) -> tuple[Any, float, bool, bool, dict[str, Any]]:
         before = self.guard.overrides
-        safe = self.guard.filter(np.asarray(action, dtype=np.float32), self.highway)
+        attempted = np.asarray(action, dtype=np.float32)
+        safe = self.guard.filter(attempted, self.highway)
         obs, reward, terminated, truncated, info = self.env.step(safe)
-        overridden = self.guard.overrides > before
-        info["guard_override"] = overridden
-        return obs, float(reward) - self.penalty * overridden, terminated, truncated, info
+        info["guard_override"] = self.guard.overrides > before
+        correction = float(np.abs(safe - attempted).sum())
+        return obs, float(reward) - self.penalty * correction, terminated, truncated, info

@@ -113,12 +113,14 @@ class StandInEnv(gymnasium.Env[np.ndarray, np.ndarray]):
         return np.zeros(1, np.float32), 0.5, False, False, {}
 
 
-def test_training_behind_the_guard_pays_the_penalty_only_when_it_overrides(g: Any) -> None:
+def test_training_behind_the_guard_charges_its_correction_only_when_it_overrides(g: Any) -> None:
     closing = StandInEnv(situation(g, g.lane_centre_d(0), toward_passing(g), (-13.0, 1, 40.0)))
     wrapped = GuardedTraining(closing, penalty=1.0)  # type: ignore[arg-type]
     _, reward, _, _, info = wrapped.step(POLICY_ACTION)
-    assert reward == pytest.approx(-0.5) and info["guard_override"] is True
+    assert info["guard_override"] is True
     assert closing.received[0][1] > 0  # the env got lane keeping, not the policy's -0.8
+    correction = np.abs(closing.received[0] - POLICY_ACTION).sum()  # > 0.8
+    assert reward == pytest.approx(0.5 - correction) and reward < -0.3
     free = StandInEnv(situation(g, g.lane_centre_d(0), toward_passing(g), (-60.0, 1, 40.0)))
     wrapped = GuardedTraining(free, penalty=1.0)  # type: ignore[arg-type]
     _, reward, _, _, info = wrapped.step(POLICY_ACTION)

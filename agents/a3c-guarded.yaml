@@ -7,14 +7,17 @@
 # try, right when it steers, and more the further it steers. Evaluation runs without the
 # guard. A first run with a flat 1.0 per overridden step did not learn to wait (1.1 M
 # steps): every try that starts a lane change is overridden alike, so the charge did not
-# say which action is better. Made to fine-tune the shipped policy (`train --init-from
+# say which action is better. A second with the correction charge and the shipped run's
+# actor learning rate (2e-4) swung as the earlier fine-tunes did (README "Fine-tuning"):
+# off the road on the risky starts at 0.2 M steps, back to cutting in at 0.42 M; so the
+# actor's rate is 4x lower here. Made to fine-tune the shipped policy (`train --init-from
 # agents/highway-a3c.pt`), which cuts in front of 130 km/h cars at 5 of 100 starts.
 hidden_sizes: [500, 500]
 variance_offset: 0.04
 initial_variance: 0.09
 gamma: 0.99
 t_max: 40
-lr_actor: 2.0e-4
+lr_actor: 5.0e-5
 lr_critic: 5.0e-4
 rmsprop_alpha: 0.99
 rmsprop_eps: 1.0e-3

@@ -99,6 +99,19 @@ def _report(a: argparse.Namespace) -> int:
     return 0
 
 
+def _distil(a: argparse.Namespace) -> int:
+    from sumo_rl_drive.a3c.distil import DistilConfig, distil_guard
+
+    cfg = DistilConfig(rounds=a.rounds, episodes_per_round=a.episodes, seed=a.seed)
+    for r in distil_guard(a.checkpoint, a.scenario, Path(a.out), cfg):
+        print(
+            f"round {r.round}: {r.steps} steps, guard relabelled {r.override_share:.2%}, "
+            f"{r.collisions} collisions, {r.offroad} off-road, loss {r.loss:.4f}"
+        )
+    print(f"wrote {a.out} and {Path(a.out).with_suffix('.csv')}")
+    return 0
+
+
 def _evaluate(a: argparse.Namespace) -> int:
     from sumo_rl_drive.evaluation.evaluate import run_evaluation_cli
 
@@ -174,6 +187,15 @@ def build_parser() -> argparse.ArgumentParser:
     rep = sub.add_parser("report", help="PNG plots of a training or evaluation folder")
     rep.add_argument("dir")
     rep.set_defaults(func=_report)
+
+    di = sub.add_parser("distil", help="teach a checkpoint's actor the cut-in guard (DAgger)")
+    di.add_argument("--checkpoint", required=True, help="the A3C checkpoint to start from")
+    di.add_argument("--scenario", default="routes/highway-curriculum.yaml")
+    di.add_argument("--rounds", type=int, default=4)
+    di.add_argument("--episodes", type=int, default=40, help="episodes driven per round")
+    di.add_argument("--seed", type=int, default=3000, help="seed of the first episode")
+    di.add_argument("--out", required=True, help="checkpoint file to write")
+    di.set_defaults(func=_distil)
 
     ev = sub.add_parser("evaluate", help="score a policy or a baseline on a scenario")
     ev.add_argument("--policy", choices=("a3c", "sumo", "keep-lane", "random"), required=True)

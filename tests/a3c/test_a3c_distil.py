@@ -1,0 +1,94 @@
+"""Distilling the cut-in guard into an actor: the fit (no SUMO) and one short round."""
+
+from __future__ import annotations
+
+import hashlib
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pandas as pd
+import pytest
+import torch
+import yaml
+
+from sumo_rl_drive.a3c.checkpoint import load_policy, read_checkpoint
+from sumo_rl_drive.a3c.config import AgentConfig
+from sumo_rl_drive.a3c.distil import DistilConfig, _fit, distil_guard
+from sumo_rl_drive.a3c.networks import build_models
+from sumo_rl_drive.cli import main
+
+ROOT = Path(__file__).resolve().parents[2]
+SHIPPED = ROOT / "agents" / "highway-a3c.pt"
+
+
+def _fitted(obs: np.ndarray, labels: np.ndarray, weights: list[float]) -> torch.Tensor:
+    """The mean of a small actor fitted to (obs, labels) with ``weights``, on ``obs``."""
+    torch.manual_seed(0)
+    actor, _ = build_models(obs.shape[1], 2, AgentConfig(hidden_sizes=(32,)))
+    opt = torch.optim.Adam(actor.parameters(), lr=1e-2)
+    rng = np.random.default_rng(0)
+    _fit(actor, list(obs), list(labels), weights, opt, DistilConfig(epochs=60, batch_size=16), rng)
+    return actor(torch.as_tensor(obs))[0].detach()
+
+
+def test_the_fit_pulls_the_mean_onto_the_labels() -> None:
+    obs = np.random.default_rng(1).standard_normal((64, 4)).astype(np.float32)
+    labels = np.where(obs[:, :1] > 0, [[0.5, -0.5]], [[-0.5, 0.5]]).astype(np.float32)
+    mean = _fitted(obs, labels, [1.0] * 64)
+    assert float(((mean - torch.as_tensor(labels)) ** 2).mean()) < 0.03  # 0.25 at mean 0
+
+
+def test_overrides_weigh_more_where_labels_disagree() -> None:
+    obs = np.zeros((20, 4), np.float32)  # one state, two labels: 10 overrides at weight 10
+    labels = np.array([[0.5, 0.5]] * 10 + [[-0.5, -0.5]] * 10, np.float32)
+    mean = _fitted(obs, labels, [10.0] * 10 + [1.0] * 10)
+    expected = (10 * 0.5 - 0.5) / 11  # the weighted mean, 0.41
+    np.testing.assert_allclose(mean.numpy(), expected, atol=0.05)
+
+
+@pytest.mark.parametrize(
+    ("extra", "says"),
+    [(["--rounds", "0"], "--rounds 0"), (["--episodes", "-1"], "--episodes -1")],
+)
+def test_bad_counts_stop_with_one_line(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str], extra: list[str], says: str
+) -> None:
+    out = tmp_path / "x.pt"
+    code = main(["distil", "--checkpoint", str(SHIPPED), "--out", str(out), *extra])
+    err = capsys.readouterr().err
+    assert code == 2 and says in err and err.count("\n") == 1
+    assert not out.exists()
+
+
+def test_it_will_not_overwrite_its_source(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    source = tmp_path / "policy.pt"
+    source.write_bytes(SHIPPED.read_bytes())
+    assert main(["distil", "--checkpoint", str(source), "--out", str(source)]) == 2
+    assert "would overwrite" in capsys.readouterr().err
+    assert source.read_bytes() == SHIPPED.read_bytes()
+
+
+@pytest.mark.sumo
+def test_one_short_round_writes_a_loadable_checkpoint(highway_dict: dict[str, Any],
+                                                      tmp_path: Path) -> None:  # fmt: skip
+    highway_dict["episode"]["length_s"] = 5.0
+    scenario = tmp_path / "short.yaml"
+    scenario.write_text(yaml.safe_dump(highway_dict), encoding="utf-8")
+    digest = hashlib.sha256(SHIPPED.read_bytes()).hexdigest()
+    out = tmp_path / "distilled.pt"
+    reports = distil_guard(SHIPPED, scenario, out, DistilConfig(rounds=1, episodes_per_round=2,
+                                                                epochs=1))  # fmt: skip
+    assert hashlib.sha256(SHIPPED.read_bytes()).hexdigest() == digest  # source untouched
+    assert len(reports) == 1 and 2 <= reports[0].steps <= 100
+    policy, _ = load_policy(out)
+    assert policy.act(np.zeros(policy.obs_size, np.float32)).shape == (2,)
+    ckpt, source = read_checkpoint(out), read_checkpoint(SHIPPED)
+    assert ckpt.payload["distilled"]["rounds"][0]["steps"] == reports[0].steps
+    assert ckpt.payload["distilled"]["from_sha256"] == digest
+    rounds = pd.read_csv(out.with_suffix(".csv"))
+    assert list(rounds["steps"]) == [reports[0].steps]
+    for key, value in source.payload["critic"].items():
+        assert torch.equal(ckpt.payload["critic"][key], value)

@@ -42,6 +42,10 @@ class DistilConfig:
     batch_size: int = 256
     lr: float = 1e-4  # Adam
     override_weight: float = 10.0  # loss weight of the samples the guard relabelled
+    # the teacher's guard also blocks an action pushing toward the other lane this hard
+    # [m/s²]: the student waits in its lane without moving, where a guard that judges by
+    # motion alone would label the teacher's full throttle and it rear-ends its leader
+    anticipate_mps2: float = 0.5
 
 
 @dataclass(frozen=True)
@@ -88,7 +92,8 @@ def _distil(
     teacher.eval()
     student = copy.deepcopy(teacher)
     env = HighwayCruiseEnv(load_scenario(scenario), action_frame=ckpt.agent.action_frame)
-    guard, rng = CutInGuard(), np.random.default_rng(cfg.seed)
+    guard = CutInGuard(anticipate_mps2=cfg.anticipate_mps2)
+    rng = np.random.default_rng(cfg.seed)
     fitted = [*student.trunk.parameters(), *student.mean_head.parameters()]
     opt = torch.optim.Adam(fitted, lr=cfg.lr)
     obs_all: list[np.ndarray] = []

@@ -37,14 +37,19 @@ class CutInGuard:
         # a lane change has started once the ego moves toward the other lane this fast [m/s]
         moving_mps: float = 0.2,
         drift_m: float = 0.3,  # ... or is this far off its lane centre toward it [m]
+        # also block an action that would accelerate the ego toward it this hard [m/s²]
+        # (None: judge by the ego's motion only, as evaluate --guard does)
+        anticipate_mps2: float | None = None,
     ) -> None:
         self.gate_s, self.alongside_m = gate_s, alongside_m
         self.moving_mps, self.drift_m = moving_mps, drift_m
+        self.anticipate_mps2 = anticipate_mps2
         self.keep = (LaneKeepingDriver(lane=0), LaneKeepingDriver(lane=1))
         self.overrides = 0  # steps whose lateral action was replaced
 
-    def blocked_lane(self, env: HighwayCruiseEnv) -> int | None:
-        """The ego's lane if it is moving toward the other lane in front of a car there."""
+    def blocked_lane(self, env: HighwayCruiseEnv, action: np.ndarray | None = None) -> int | None:
+        """The ego's lane if it is moving toward the other lane in front of a car there
+        (or, with ``anticipate_mps2``, ``action`` would start such a move)."""
         g, st, near = env.geometry, env.ego.state, env.surroundings
         if near is None:
             return None
@@ -53,7 +58,8 @@ class CutInGuard:
         here = g.lane_centre_d(lane)
         toward = math.copysign(1.0, g.lane_centre_d(1 - lane) - here)
         d_dot = st.speed * math.sin(st.yaw - proj.road_heading)
-        if toward * d_dot < self.moving_mps and toward * (proj.d - here) < self.drift_m:
+        moving = toward * d_dot >= self.moving_mps or toward * (proj.d - here) >= self.drift_m
+        if not moving and not (action is not None and self._pushes(env, action, toward, proj.s)):
             return None
         for (x, _), dv, car_lane in zip(near.xy, near.rel_speed, near.lanes, strict=False):
             if car_lane == lane:
@@ -64,9 +70,18 @@ class CutInGuard:
                 return lane
         return None
 
+    def _pushes(self, env: HighwayCruiseEnv, action: np.ndarray, toward: float, s: float) -> bool:
+        """Whether ``action`` accelerates the ego toward the other lane (``anticipate_mps2``)."""
+        if self.anticipate_mps2 is None:
+            return False
+        v = env.ego.state.speed
+        a_y = env.lateral_sign * float(action[1]) * float(env.action_scale[1])
+        a_d = a_y + env.frame_lateral_accel() - v * v * env.geometry.curvature(s)  # off the road
+        return toward * a_d >= self.anticipate_mps2
+
     def filter(self, action: np.ndarray, env: HighwayCruiseEnv) -> np.ndarray:
         """``action``, or lane keeping and at most IDM's acceleration if blocked."""
-        lane = self.blocked_lane(env)
+        lane = self.blocked_lane(env, action)
         if lane is None:
             return action
         self.overrides += 1

@@ -84,6 +84,14 @@ def test_a_car_alongside_or_a_slower_car_just_ahead_blocks(g: Any) -> None:
     assert CutInGuard().blocked_lane(ahead) == 0  # gap 15 m, reached in 1.9 s
 
 
+def test_anticipating_it_blocks_an_action_that_would_start_the_change(g: Any) -> None:
+    still = situation(g, g.lane_centre_d(0), 0.0, (-13.0, 1, SPEED + 10.0))  # not moving yet
+    assert CutInGuard().blocked_lane(still, POLICY_ACTION) is None
+    assert CutInGuard(anticipate_mps2=0.5).blocked_lane(still, POLICY_ACTION) == 0
+    away = np.array([0.5, 0.3], dtype=np.float32)  # steering away from the passing lane
+    assert CutInGuard(anticipate_mps2=0.5).blocked_lane(still, away) is None
+
+
 def test_once_across_the_guard_lets_the_change_finish(g: Any) -> None:
     past_middle = g.lane_centre_d(1) * 0.3  # the ego's centre already in the passing lane
     env = situation(g, past_middle, toward_passing(g), (-13.0, 1, SPEED + 10.0))

@@ -191,7 +191,7 @@ def build_parser() -> argparse.ArgumentParser:
     di = sub.add_parser("distil", help="teach a checkpoint's actor the cut-in guard (DAgger)")
     di.add_argument("--checkpoint", required=True, help="the A3C checkpoint to start from")
     di.add_argument("--scenario", default="routes/highway-curriculum.yaml")
-    di.add_argument("--rounds", type=int, default=4)
+    di.add_argument("--rounds", type=int, default=8)
     di.add_argument("--episodes", type=int, default=40, help="episodes driven per round")
     di.add_argument("--seed", type=int, default=3000, help="seed of the first episode")
     di.add_argument("--out", required=True, help="checkpoint file to write")

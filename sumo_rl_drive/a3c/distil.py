@@ -34,18 +34,21 @@ from sumo_rl_drive.scenario import load_scenario
 class DistilConfig:
     """How much to drive and how to fit; seeds ``seed ...`` are the rounds' episodes."""
 
-    rounds: int = 4
+    rounds: int = 8
     episodes_per_round: int = 40
     seed: int = 3000
     action_noise: float = 0.1  # sigma of the student's exploration while collecting [1]
     epochs: int = 8  # passes over the aggregated data after each round
     batch_size: int = 256
     lr: float = 1e-4  # Adam
-    override_weight: float = 10.0  # loss weight of the samples the guard relabelled
+    override_weight: float = 30.0  # loss weight of the samples the guard relabelled
     # the teacher's guard also blocks an action pushing toward the other lane this hard
     # [m/s²]: the student waits in its lane without moving, where a guard that judges by
     # motion alone would label the teacher's full throttle and it rear-ends its leader
     anticipate_mps2: float = 0.5
+    # the teacher's guard's time gate [s]: 1 s more than evaluate --guard's, a margin for
+    # the student's fit, which blends "go" and "wait" near the gate
+    gate_s: float = 4.0
 
 
 @dataclass(frozen=True)
@@ -92,7 +95,7 @@ def _distil(
     teacher.eval()
     student = copy.deepcopy(teacher)
     env = HighwayCruiseEnv(load_scenario(scenario), action_frame=ckpt.agent.action_frame)
-    guard = CutInGuard(anticipate_mps2=cfg.anticipate_mps2)
+    guard = CutInGuard(gate_s=cfg.gate_s, anticipate_mps2=cfg.anticipate_mps2)
     rng = np.random.default_rng(cfg.seed)
     fitted = [*student.trunk.parameters(), *student.mean_head.parameters()]
     opt = torch.optim.Adam(fitted, lr=cfg.lr)

@@ -103,7 +103,8 @@ def _distil(a: argparse.Namespace) -> int:
     from sumo_rl_drive.a3c.distil import DistilConfig, distil_guard
 
     cfg = DistilConfig(rounds=a.rounds, episodes_per_round=a.episodes, seed=a.seed)
-    for r in distil_guard(a.checkpoint, a.scenario, Path(a.out), cfg):
+    scenarios = a.scenario or ["routes/highway-curriculum.yaml"]
+    for r in distil_guard(a.checkpoint, scenarios, Path(a.out), cfg):
         print(
             f"round {r.round}: {r.steps} steps, guard relabelled {r.override_share:.2%}, "
             f"{r.collisions} collisions, {r.offroad} off-road, loss {r.loss:.4f}"
@@ -190,7 +191,11 @@ def build_parser() -> argparse.ArgumentParser:
 
     di = sub.add_parser("distil", help="teach a checkpoint's actor the cut-in guard (DAgger)")
     di.add_argument("--checkpoint", required=True, help="the A3C checkpoint to start from")
-    di.add_argument("--scenario", default="routes/highway-curriculum.yaml")
+    di.add_argument(
+        "--scenario",
+        action="append",
+        help="scenario to drive (repeat for several; default routes/highway-curriculum.yaml)",
+    )
     di.add_argument("--rounds", type=int, default=8)
     di.add_argument("--episodes", type=int, default=40, help="episodes driven per round")
     di.add_argument("--seed", type=int, default=3000, help="seed of the first episode")

@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import copy
 import hashlib
+from collections.abc import Sequence
 from dataclasses import asdict, dataclass
 from pathlib import Path
 
@@ -27,7 +28,7 @@ from sumo_rl_drive.atomic import atomic_open, atomic_write_text
 from sumo_rl_drive.env.highway import HighwayCruiseEnv
 from sumo_rl_drive.errors import ConfigError
 from sumo_rl_drive.evaluation.guard import CutInGuard
-from sumo_rl_drive.scenario import load_scenario
+from sumo_rl_drive.scenario import Scenario, load_scenario
 
 
 @dataclass(frozen=True)
@@ -49,6 +50,7 @@ class DistilConfig:
     # the teacher's guard's time gate [s]: 1 s more than evaluate --guard's, a margin for
     # the student's fit, which blends "go" and "wait" near the gate
     gate_s: float = 4.0
+    length_s: float = 30.0  # episode length on every scenario [s]
 
 
 @dataclass(frozen=True)
@@ -62,83 +64,46 @@ class RoundReport:
 
 
 def distil_guard(
-    checkpoint: str | Path, scenario: str | Path, out: Path, cfg: DistilConfig = DistilConfig()
+    checkpoint: str | Path,
+    scenarios: Sequence[str | Path],
+    out: Path,
+    cfg: DistilConfig = DistilConfig(),
 ) -> list[RoundReport]:
     """Write ``out``: the checkpoint with its actor replaced by the distilled student, and
-    one row per round in ``out`` with the suffix ``.csv``. ``scenario`` is driven with the
-    checkpoint's action frame; the rounds' episodes have seeds ``cfg.seed`` onward.
+    one row per round in ``out`` with the suffix ``.csv``. Each round's episodes are
+    shared out over ``scenarios`` in turn (driven with the checkpoint's action frame,
+    ``cfg.length_s`` long); they have seeds ``cfg.seed`` onward.
 
     Raises:
-        ConfigError: bad counts, or ``out`` is the checkpoint itself.
+        ConfigError: bad counts, no scenario, or ``out`` is the checkpoint itself.
         CheckpointError: the checkpoint cannot be read.
     """
     if cfg.rounds < 1 or cfg.episodes_per_round < 1:
         raise ConfigError(
             f"distil: --rounds {cfg.rounds} and --episodes {cfg.episodes_per_round} must be >= 1"
         )
+    if not scenarios:
+        raise ConfigError("distil: give at least one --scenario")
     if out.resolve() == Path(checkpoint).resolve():
         raise ConfigError(f"distil: --out {out} would overwrite the checkpoint it starts from")
     ckpt = read_checkpoint(checkpoint)
+    loaded = []
+    for sc in scenarios:
+        scenario = load_scenario(sc)
+        episode = scenario.episode.model_copy(update={"length_s": cfg.length_s})
+        loaded.append(scenario.model_copy(update={"episode": episode}))
     threads = torch.get_num_threads()
     torch.set_num_threads(1)  # one core per process, as the workers; faster for one sample
     try:
-        return _distil(ckpt, checkpoint, scenario, out, cfg)
+        reports, student = _distil(ckpt, loaded, cfg)
     finally:
         torch.set_num_threads(threads)
-
-
-def _distil(
-    ckpt: Checkpoint, checkpoint: str | Path, scenario: str | Path, out: Path, cfg: DistilConfig
-) -> list[RoundReport]:
-    teacher, _ = build_models(ckpt.obs_size, ckpt.action_size, ckpt.agent)
-    teacher.load_state_dict(ckpt.payload["actor"])
-    teacher.eval()
-    student = copy.deepcopy(teacher)
-    env = HighwayCruiseEnv(load_scenario(scenario), action_frame=ckpt.agent.action_frame)
-    guard = CutInGuard(gate_s=cfg.gate_s, anticipate_mps2=cfg.anticipate_mps2)
-    rng = np.random.default_rng(cfg.seed)
-    fitted = [*student.trunk.parameters(), *student.mean_head.parameters()]
-    opt = torch.optim.Adam(fitted, lr=cfg.lr)
-    obs_all: list[np.ndarray] = []
-    labels: list[np.ndarray] = []
-    weights: list[float] = []
-    reports = []
-    try:
-        for r in range(cfg.rounds):
-            first = len(obs_all)
-            ends = {"collision": 0, "offroad": 0}
-            for k in range(cfg.episodes_per_round):
-                obs, _ = env.reset(seed=cfg.seed + r * cfg.episodes_per_round + k)
-                done = False
-                while not done:
-                    with torch.no_grad():
-                        x = torch.as_tensor(obs, dtype=torch.float32)
-                        own = student(x)[0].numpy()
-                        wanted = teacher(x)[0].numpy()
-                    before = guard.overrides
-                    label = guard.filter(np.clip(wanted, -1.0, 1.0), env)
-                    obs_all.append(obs)
-                    labels.append(label)
-                    weights.append(cfg.override_weight if guard.overrides > before else 1.0)
-                    noisy = own + cfg.action_noise * rng.standard_normal(own.shape)
-                    obs, _, term, trunc, info = env.step(np.clip(noisy, -1.0, 1.0))
-                    done = term or trunc
-                ends["collision"] += int(info["collision"])
-                ends["offroad"] += int(info["offroad"] and not info["collision"])
-            new = weights[first:]
-            loss = _fit(student, obs_all, labels, weights, opt, cfg, rng)
-            share = sum(w > 1.0 for w in new) / len(new)
-            reports.append(
-                RoundReport(r, len(new), share, ends["collision"], ends["offroad"], loss)
-            )
-    finally:
-        env.close()
     payload = dict(ckpt.payload)
     payload["actor"] = {k: v.detach().clone() for k, v in student.state_dict().items()}
     payload["distilled"] = {
         "from": str(checkpoint),
         "from_sha256": hashlib.sha256(Path(checkpoint).read_bytes()).hexdigest(),
-        "scenario": str(Path(scenario).resolve()),
+        "scenarios": [str(Path(sc).resolve()) for sc in scenarios],
         "config": asdict(cfg),
         "rounds": [asdict(rep) for rep in reports],
     }
@@ -147,6 +112,78 @@ def _distil(
     table = pd.DataFrame([asdict(rep) for rep in reports])
     atomic_write_text(out.with_suffix(".csv"), table.to_csv(index=False))
     return reports
+
+
+def _distil(
+    ckpt: Checkpoint, scenarios: list[Scenario], cfg: DistilConfig
+) -> tuple[list[RoundReport], Actor]:
+    teacher, _ = build_models(ckpt.obs_size, ckpt.action_size, ckpt.agent)
+    teacher.load_state_dict(ckpt.payload["actor"])
+    teacher.eval()
+    student = copy.deepcopy(teacher)
+    guard = CutInGuard(gate_s=cfg.gate_s, anticipate_mps2=cfg.anticipate_mps2)
+    rng = np.random.default_rng(cfg.seed)
+    fitted = [*student.trunk.parameters(), *student.mean_head.parameters()]
+    opt = torch.optim.Adam(fitted, lr=cfg.lr)
+    data = _Data([], [], [])
+    reports = []
+    for r in range(cfg.rounds):
+        first = len(data.weights)
+        ends = {"collision": 0, "offroad": 0}
+        for j, scenario in enumerate(scenarios):
+            seeds = range(j, cfg.episodes_per_round, len(scenarios))  # episode k: scenario k % n
+            env = HighwayCruiseEnv(scenario, action_frame=ckpt.agent.action_frame)
+            try:
+                for k in seeds:
+                    end = _drive(env, cfg.seed + r * cfg.episodes_per_round + k, student,
+                                 teacher, guard, data, cfg, rng)  # fmt: skip
+                    if end is not None:
+                        ends[end] += 1
+            finally:
+                env.close()
+        loss = _fit(student, data.obs, data.labels, data.weights, opt, cfg, rng)
+        new = data.weights[first:]
+        share = sum(w > 1.0 for w in new) / len(new)
+        reports.append(RoundReport(r, len(new), share, ends["collision"], ends["offroad"], loss))
+    return reports, student
+
+
+@dataclass
+class _Data:
+    """The aggregated observations, their labels and loss weights."""
+
+    obs: list[np.ndarray]
+    labels: list[np.ndarray]
+    weights: list[float]
+
+
+def _drive(
+    env: HighwayCruiseEnv,
+    seed: int,
+    student: Actor,
+    teacher: Actor,
+    guard: CutInGuard,
+    data: _Data,
+    cfg: DistilConfig,
+    rng: np.random.Generator,
+) -> str | None:
+    """One episode driven by the student, every state labelled; how it ended, if early."""
+    obs, _ = env.reset(seed=seed)
+    while True:
+        with torch.no_grad():
+            x = torch.as_tensor(obs, dtype=torch.float32)
+            own = student(x)[0].numpy()
+            wanted = teacher(x)[0].numpy()
+        before = guard.overrides
+        data.labels.append(guard.filter(np.clip(wanted, -1.0, 1.0), env))
+        data.obs.append(obs)
+        data.weights.append(cfg.override_weight if guard.overrides > before else 1.0)
+        noisy = own + cfg.action_noise * rng.standard_normal(own.shape)
+        obs, _, terminated, truncated, info = env.step(np.clip(noisy, -1.0, 1.0))
+        if terminated or truncated:
+            if info["collision"]:
+                return "collision"
+            return "offroad" if info["offroad"] else None
 
 
 def _fit(

@@ -74,13 +74,13 @@ def test_it_will_not_overwrite_its_source(
 @pytest.mark.sumo
 def test_one_short_round_writes_a_loadable_checkpoint(highway_dict: dict[str, Any],
                                                       tmp_path: Path) -> None:  # fmt: skip
-    highway_dict["episode"]["length_s"] = 5.0
-    scenario = tmp_path / "short.yaml"
+    scenario = tmp_path / "highway.yaml"
     scenario.write_text(yaml.safe_dump(highway_dict), encoding="utf-8")
     digest = hashlib.sha256(SHIPPED.read_bytes()).hexdigest()
     out = tmp_path / "distilled.pt"
-    reports = distil_guard(SHIPPED, scenario, out, DistilConfig(rounds=1, episodes_per_round=2,
-                                                                epochs=1))  # fmt: skip
+    right = ROOT / "routes" / "highway-righthand.yaml"
+    cfg = DistilConfig(rounds=1, episodes_per_round=2, epochs=1, length_s=5.0)
+    reports = distil_guard(SHIPPED, [scenario, right], out, cfg)  # one episode on each
     assert hashlib.sha256(SHIPPED.read_bytes()).hexdigest() == digest  # source untouched
     assert len(reports) == 1 and 2 <= reports[0].steps <= 100
     policy, _ = load_policy(out)
@@ -88,6 +88,7 @@ def test_one_short_round_writes_a_loadable_checkpoint(highway_dict: dict[str, An
     ckpt, source = read_checkpoint(out), read_checkpoint(SHIPPED)
     assert ckpt.payload["distilled"]["rounds"][0]["steps"] == reports[0].steps
     assert ckpt.payload["distilled"]["from_sha256"] == digest
+    assert ckpt.payload["distilled"]["scenarios"] == [str(scenario), str(right)]
     rounds = pd.read_csv(out.with_suffix(".csv"))
     assert list(rounds["steps"]) == [reports[0].steps]
     for key, value in source.payload["critic"].items():

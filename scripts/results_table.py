@@ -1,4 +1,8 @@
-"""Print the evaluation table (markdown) from scripts/evaluate_all.sh's output folder."""
+"""Print the evaluation table (markdown) from scripts/evaluate_all.sh's output folder.
+
+A row is named by its policy, and by its folder too when that is not the policy's name
+(``a3c-rl-only/`` holding an evaluation of another checkpoint: ``a3c (a3c-rl-only)``).
+"""
 
 from __future__ import annotations
 
@@ -31,7 +35,10 @@ def main(root: Path) -> None:
         for col, _, digits in COLUMNS:
             mean, std = row[f"{col}_mean"], row[f"{col}_std"]
             cells.append("–" if pd.isna(mean) else f"{mean:.{digits}f} ± {std:.{digits}f}")
-        print(f"| {summary.parent.parent.name} | {row['policy']} | " + " | ".join(cells) + " |")
+        label, folder = row["policy"], summary.parent.name
+        if folder != label.replace("+", "-"):  # e.g. another checkpoint's a3c evaluation
+            label = f"{label} ({folder})"
+        print(f"| {summary.parent.parent.name} | {label} | " + " | ".join(cells) + " |")
 
 
 if __name__ == "__main__":

@@ -15,6 +15,9 @@ from sumo_rl_drive.errors import SumoRlDriveError
 
 DEFAULT_SCENARIO = "routes/highway.yaml"
 DEFAULT_AGENT = "agents/a3c-paper.yaml"
+DISTIL_SCENARIOS = tuple(
+    f"routes/highway-{name}.yaml" for name in ("curriculum", "sparse", "righthand", "dense")
+)
 
 
 def _network_build(a: argparse.Namespace) -> int:
@@ -103,7 +106,7 @@ def _distil(a: argparse.Namespace) -> int:
     from sumo_rl_drive.a3c.distil import DistilConfig, distil_guard
 
     cfg = DistilConfig(rounds=a.rounds, episodes_per_round=a.episodes, seed=a.seed)
-    scenarios = a.scenario or ["routes/highway-curriculum.yaml"]
+    scenarios = a.scenario or list(DISTIL_SCENARIOS)
     for r in distil_guard(a.checkpoint, scenarios, Path(a.out), cfg):
         print(
             f"round {r.round}: {r.steps} steps, guard relabelled {r.override_share:.2%}, "
@@ -194,7 +197,7 @@ def build_parser() -> argparse.ArgumentParser:
     di.add_argument(
         "--scenario",
         action="append",
-        help="scenario to drive (repeat for several; default routes/highway-curriculum.yaml)",
+        help=f"scenario to drive, repeat for several (default: {' '.join(DISTIL_SCENARIOS)})",
     )
     di.add_argument("--rounds", type=int, default=8)
     di.add_argument("--episodes", type=int, default=40, help="episodes driven per round")

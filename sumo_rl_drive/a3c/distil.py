@@ -55,6 +55,8 @@ class DistilConfig:
 
 @dataclass(frozen=True)
 class RoundReport:
+    """One DAgger round: what the student drove and how well it fits all labels so far."""
+
     round: int
     steps: int  # env steps driven by the student this round
     override_share: float  # share of this round's steps the guard relabelled

@@ -48,3 +48,24 @@ def test_shipped_policy_drives_the_first_30_s_of_an_evaluation_episode(route: st
         env.close()
     assert np.mean(speeds[50:]) > 100.0
     assert np.mean(lanes) > 0.5  # the passing lane is lane 1
+
+
+@pytest.mark.sumo
+def test_shipped_policy_waits_for_the_car_closing_at_the_risky_starts() -> None:
+    """Seeds 2010, 2043, 2057, 2069 and 2094 (validation starts) put a 130 km/h car just
+    behind in the passing lane; the A3C policy the shipped one was distilled from moves
+    over in front of it and is hit within 3 s in all five."""
+    from sumo_rl_drive.env.highway import HighwayCruiseEnv
+
+    actor, meta = load_policy(SHIPPED)
+    env = HighwayCruiseEnv(
+        ROOT / "routes" / "highway.yaml", action_frame=meta["agent"]["action_frame"]
+    )
+    try:
+        for seed in (2010, 2043, 2057, 2069, 2094):
+            obs, _ = env.reset(seed=seed)
+            for _ in range(30):
+                obs, _, terminated, _, info = env.step(actor.act(obs))
+                assert not terminated, (seed, info)
+    finally:
+        env.close()

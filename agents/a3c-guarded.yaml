@@ -9,7 +9,7 @@
 # lane change is overridden alike, so it does not say which action is better), nor the
 # correction charge with the shipped run's actor rate 2e-4 (0.5 M steps; it swung off
 # the road and back, as the earlier fine-tunes did); hence the 4x lower actor rate here.
-# What worked instead is `sumo-rl-drive distil` (README "Distilling the guard").
+# What helped instead is `sumo-rl-drive distil` (README "Distilling the guard").
 hidden_sizes: [500, 500]
 variance_offset: 0.04
 initial_variance: 0.09

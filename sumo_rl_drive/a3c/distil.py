@@ -130,13 +130,13 @@ def _distil(
     data = _Data([], [], [])
     reports = []
     for r in range(cfg.rounds):
-        first = len(data.weights)
+        first, overrides = len(data.weights), guard.overrides
         ends = {"collision": 0, "offroad": 0}
         for j, scenario in enumerate(scenarios):
-            seeds = range(j, cfg.episodes_per_round, len(scenarios))  # episode k: scenario k % n
+            episodes = range(j, cfg.episodes_per_round, len(scenarios))  # k: scenario k % n
             env = HighwayCruiseEnv(scenario, action_frame=ckpt.agent.action_frame)
             try:
-                for k in seeds:
+                for k in episodes:
                     end = _drive(env, cfg.seed + r * cfg.episodes_per_round + k, student,
                                  teacher, guard, data, cfg, rng)  # fmt: skip
                     if end is not None:
@@ -144,9 +144,9 @@ def _distil(
             finally:
                 env.close()
         loss = _fit(student, data.obs, data.labels, data.weights, opt, cfg, rng)
-        new = data.weights[first:]
-        share = sum(w > 1.0 for w in new) / len(new)
-        reports.append(RoundReport(r, len(new), share, ends["collision"], ends["offroad"], loss))
+        steps = len(data.weights) - first
+        share = (guard.overrides - overrides) / steps
+        reports.append(RoundReport(r, steps, share, ends["collision"], ends["offroad"], loss))
     return reports, student
 
 

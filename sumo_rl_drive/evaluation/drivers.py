@@ -11,8 +11,16 @@ import math
 import numpy as np
 
 from sumo_rl_drive.env.highway import HighwayCruiseEnv
+from sumo_rl_drive.vehicle.model import VehicleState
 
 KMH = 1 / 3.6
+
+
+def lateral_speed(state: VehicleState, road_heading: float) -> float:
+    """How fast the CG moves across the road [m/s], + to the left. Along the CG velocity,
+    ``yaw + beta``: on a curve the heading turns ``beta`` away from the path, and a
+    damping term that read the heading alone pushed the car off its lane centre."""
+    return state.speed * math.sin(state.yaw + state.beta - road_heading)
 
 
 class LaneKeepingDriver:
@@ -39,9 +47,8 @@ class LaneKeepingDriver:
         g, st = env.geometry, env.ego.state
         proj = g.project(st.x, st.y)
         err = proj.d - g.lane_centre_d(self.lane)  # + left of the lane centre [m]
-        heading_err = (st.yaw - proj.road_heading + math.pi) % (2 * math.pi) - math.pi
         v = st.speed
-        d_dot = v * math.sin(heading_err)
+        d_dot = lateral_speed(st, proj.road_heading)
         a_y = v * v * g.curvature(proj.s + v * 0.3) - self.kp * err - self.kd * d_dot
         a_x = self.a * (1 - (v / self.v0) ** 4)
         near = env.surroundings

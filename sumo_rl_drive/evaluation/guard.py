@@ -23,7 +23,7 @@ import gymnasium
 import numpy as np
 
 from sumo_rl_drive.env.highway import HighwayCruiseEnv
-from sumo_rl_drive.evaluation.drivers import LaneKeepingDriver
+from sumo_rl_drive.evaluation.drivers import LaneKeepingDriver, lateral_speed
 from sumo_rl_drive.scenario import CAR_LENGTH_M
 
 
@@ -57,7 +57,7 @@ class CutInGuard:
         lane = 0 if g.lane_offset(proj.d) < 0 else 1
         here = g.lane_centre_d(lane)
         toward = math.copysign(1.0, g.lane_centre_d(1 - lane) - here)
-        d_dot = st.speed * math.sin(st.yaw - proj.road_heading)
+        d_dot = lateral_speed(st, proj.road_heading)
         moving = toward * d_dot >= self.moving_mps or toward * (proj.d - here) >= self.drift_m
         if not moving and not (action is not None and self._pushes(env, action, toward, proj.s)):
             return None

@@ -1,4 +1,4 @@
-"""The keep-lane driver stays on the road and in its lane on the real ring."""
+"""The keep-lane driver stays on the road and centred in its lane on the real ring."""
 
 from __future__ import annotations
 
@@ -32,5 +32,8 @@ def test_keep_lane_driver_stays_in_the_traveling_lane_through_the_curves(route: 
             assert truncated and not terminated, f"seed {seed} ended early: {info}"
             assert all(info_p < 0 for info_p in offsets)  # never left the traveling lane
             assert max(abs(p + 0.5) for p in offsets) < 0.25  # within 0.9 m of its centre
+            # and centred on it: reading the lateral speed off the heading alone, the car
+            # rode 0.25-0.3 m (0.07-0.09 lane widths) off the centre through the curves
+            assert abs(sum(offsets) / len(offsets) + 0.5) < 0.03
     finally:
         env.close()

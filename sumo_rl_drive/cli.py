@@ -105,7 +105,9 @@ def _report(a: argparse.Namespace) -> int:
 def _distil(a: argparse.Namespace) -> int:
     from sumo_rl_drive.a3c.distil import DistilConfig, distil_guard
 
-    cfg = DistilConfig(rounds=a.rounds, episodes_per_round=a.episodes, seed=a.seed)
+    cfg = DistilConfig(
+        rounds=a.rounds, episodes_per_round=a.episodes, starts_per_round=a.starts, seed=a.seed
+    )
     scenarios = a.scenario or list(DISTIL_SCENARIOS)
     for r in distil_guard(a.checkpoint, scenarios, Path(a.out), cfg):
         print(
@@ -200,7 +202,10 @@ def build_parser() -> argparse.ArgumentParser:
         help=f"scenario to drive, repeat for several (default: {' '.join(DISTIL_SCENARIOS)})",
     )
     di.add_argument("--rounds", type=int, default=8)
-    di.add_argument("--episodes", type=int, default=40, help="episodes driven per round")
+    di.add_argument("--episodes", type=int, default=40, help="30 s episodes driven per round")
+    di.add_argument(
+        "--starts", type=int, default=0, help="6 s episodes (starts) driven per round, after them"
+    )
     di.add_argument("--seed", type=int, default=3000, help="seed of the first episode")
     di.add_argument("--out", required=True, help="checkpoint file to write")
     di.set_defaults(func=_distil)

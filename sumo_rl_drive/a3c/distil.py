@@ -51,6 +51,11 @@ class DistilConfig:
     # the student's fit, which blends "go" and "wait" near the gate
     gate_s: float = 4.0
     length_s: float = 30.0  # episode length on every scenario [s]
+    # extra short episodes per round: the first seconds after a start, where a student
+    # that has just appeared next to the passing lane's traffic decides to move over,
+    # are one state in 300 of a long episode
+    starts_per_round: int = 0
+    start_length_s: float = 6.0  # [s]
 
 
 @dataclass(frozen=True)
@@ -74,26 +79,24 @@ def distil_guard(
     """Write ``out``: the checkpoint with its actor replaced by the distilled student, and
     one row per round in ``out`` with the suffix ``.csv``. Each round's episodes are
     shared out over ``scenarios`` in turn (driven with the checkpoint's action frame,
-    ``cfg.length_s`` long); they have seeds ``cfg.seed`` onward.
+    ``cfg.length_s`` long, then ``cfg.starts_per_round`` of ``cfg.start_length_s``);
+    they have seeds ``cfg.seed`` onward, the starts after all the long episodes.
 
     Raises:
         ConfigError: bad counts, no scenario, or ``out`` is the checkpoint itself.
         CheckpointError: the checkpoint cannot be read.
     """
-    if cfg.rounds < 1 or cfg.episodes_per_round < 1:
+    if cfg.rounds < 1 or cfg.episodes_per_round < 1 or cfg.starts_per_round < 0:
         raise ConfigError(
-            f"distil: --rounds {cfg.rounds} and --episodes {cfg.episodes_per_round} must be >= 1"
+            f"distil: --rounds {cfg.rounds} and --episodes {cfg.episodes_per_round} must be"
+            f" >= 1, --starts {cfg.starts_per_round} >= 0"
         )
     if not scenarios:
         raise ConfigError("distil: give at least one --scenario")
     if out.resolve() == Path(checkpoint).resolve():
         raise ConfigError(f"distil: --out {out} would overwrite the checkpoint it starts from")
     ckpt = read_checkpoint(checkpoint)
-    loaded = []
-    for sc in scenarios:
-        scenario = load_scenario(sc)
-        episode = scenario.episode.model_copy(update={"length_s": cfg.length_s})
-        loaded.append(scenario.model_copy(update={"episode": episode}))
+    loaded = [load_scenario(sc) for sc in scenarios]
     threads = torch.get_num_threads()
     torch.set_num_threads(1)  # one core per process, as the workers; faster for one sample
     try:
@@ -128,21 +131,31 @@ def _distil(
     fitted = [*student.trunk.parameters(), *student.mean_head.parameters()]
     opt = torch.optim.Adam(fitted, lr=cfg.lr)
     data = _Data([], [], [])
+    n, starts_seed = len(scenarios), cfg.seed + cfg.rounds * cfg.episodes_per_round
     reports = []
     for r in range(cfg.rounds):
         first, overrides = len(data.weights), guard.overrides
         ends = {"collision": 0, "offroad": 0}
         for j, scenario in enumerate(scenarios):
-            episodes = range(j, cfg.episodes_per_round, len(scenarios))  # k: scenario k % n
-            env = HighwayCruiseEnv(scenario, action_frame=ckpt.agent.action_frame)
-            try:
-                for k in episodes:
-                    end = _drive(env, cfg.seed + r * cfg.episodes_per_round + k, student,
-                                 teacher, guard, data, cfg, rng)  # fmt: skip
-                    if end is not None:
-                        ends[end] += 1
-            finally:
-                env.close()
+            batches = (  # (episode length, seeds); episode k drives scenario k % n
+                (cfg.length_s, [cfg.seed + r * cfg.episodes_per_round + k
+                                for k in range(j, cfg.episodes_per_round, n)]),
+                (cfg.start_length_s, [starts_seed + r * cfg.starts_per_round + k
+                                      for k in range(j, cfg.starts_per_round, n)]),
+            )  # fmt: skip
+            for length_s, seeds in batches:
+                if not seeds:
+                    continue
+                episode = scenario.episode.model_copy(update={"length_s": length_s})
+                sized = scenario.model_copy(update={"episode": episode})
+                env = HighwayCruiseEnv(sized, action_frame=ckpt.agent.action_frame)
+                try:
+                    for seed in seeds:
+                        end = _drive(env, seed, student, teacher, guard, data, cfg, rng)
+                        if end is not None:
+                            ends[end] += 1
+                finally:
+                    env.close()
         loss = _fit(student, data.obs, data.labels, data.weights, opt, cfg, rng)
         steps = len(data.weights) - first
         share = (guard.overrides - overrides) / steps

@@ -49,7 +49,11 @@ def test_overrides_weigh_more_where_labels_disagree() -> None:
 
 @pytest.mark.parametrize(
     ("extra", "says"),
-    [(["--rounds", "0"], "--rounds 0"), (["--episodes", "-1"], "--episodes -1")],
+    [
+        (["--rounds", "0"], "--rounds 0"),
+        (["--episodes", "-1"], "--episodes -1"),
+        (["--starts", "-2"], "--starts -2"),
+    ],
 )
 def test_bad_counts_stop_with_one_line(
     tmp_path: Path, capsys: pytest.CaptureFixture[str], extra: list[str], says: str
@@ -79,10 +83,13 @@ def test_one_short_round_writes_a_loadable_checkpoint(highway_dict: dict[str, An
     digest = hashlib.sha256(SHIPPED.read_bytes()).hexdigest()
     out = tmp_path / "distilled.pt"
     right = ROOT / "routes" / "highway-righthand.yaml"
-    cfg = DistilConfig(rounds=1, episodes_per_round=2, epochs=1, length_s=5.0)
-    reports = distil_guard(SHIPPED, [scenario, right], out, cfg)  # one episode on each
+    cfg = DistilConfig(
+        rounds=1, episodes_per_round=2, starts_per_round=2, start_length_s=1.0, epochs=1,
+        length_s=5.0,
+    )  # fmt: skip
+    reports = distil_guard(SHIPPED, [scenario, right], out, cfg)  # 5 s and 1 s on each
     assert hashlib.sha256(SHIPPED.read_bytes()).hexdigest() == digest  # source untouched
-    assert len(reports) == 1 and 2 <= reports[0].steps <= 100
+    assert len(reports) == 1 and reports[0].steps == 2 * 50 + 2 * 10  # all four to the end
     policy, _ = load_policy(out)
     assert policy.act(np.zeros(policy.obs_size, np.float32)).shape == (2,)
     ckpt, source = read_checkpoint(out), read_checkpoint(SHIPPED)

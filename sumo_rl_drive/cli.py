@@ -202,9 +202,9 @@ def build_parser() -> argparse.ArgumentParser:
         help=f"scenario to drive, repeat for several (default: {' '.join(DISTIL_SCENARIOS)})",
     )
     di.add_argument("--rounds", type=int, default=8)
-    di.add_argument("--episodes", type=int, default=40, help="30 s episodes driven per round")
+    di.add_argument("--episodes", type=int, default=60, help="30 s episodes driven per round")
     di.add_argument(
-        "--starts", type=int, default=0, help="6 s episodes (starts) driven per round, after them"
+        "--starts", type=int, default=80, help="6 s episodes (starts) driven per round, after them"
     )
     di.add_argument("--seed", type=int, default=3000, help="seed of the first episode")
     di.add_argument("--out", required=True, help="checkpoint file to write")

@@ -36,7 +36,7 @@ class DistilConfig:
     """How much to drive and how to fit; seeds ``seed ...`` are the rounds' episodes."""
 
     rounds: int = 8
-    episodes_per_round: int = 40
+    episodes_per_round: int = 60
     seed: int = 3000
     action_noise: float = 0.1  # sigma of the student's exploration while collecting [1]
     epochs: int = 8  # passes over the aggregated data after each round
@@ -54,7 +54,7 @@ class DistilConfig:
     # extra short episodes per round: the first seconds after a start, where a student
     # that has just appeared next to the passing lane's traffic decides to move over,
     # are one state in 300 of a long episode
-    starts_per_round: int = 0
+    starts_per_round: int = 80
     start_length_s: float = 6.0  # [s]
 
 

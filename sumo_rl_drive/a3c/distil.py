@@ -136,14 +136,13 @@ def _distil(
     for r in range(cfg.rounds):
         first, overrides = len(data.weights), guard.overrides
         ends = {"collision": 0, "offroad": 0}
+        batches = (  # (episode length, the round's first seed, count)
+            (cfg.length_s, cfg.seed + r * cfg.episodes_per_round, cfg.episodes_per_round),
+            (cfg.start_length_s, starts_seed + r * cfg.starts_per_round, cfg.starts_per_round),
+        )
         for j, scenario in enumerate(scenarios):
-            batches = (  # (episode length, seeds); episode k drives scenario k % n
-                (cfg.length_s, [cfg.seed + r * cfg.episodes_per_round + k
-                                for k in range(j, cfg.episodes_per_round, n)]),
-                (cfg.start_length_s, [starts_seed + r * cfg.starts_per_round + k
-                                      for k in range(j, cfg.starts_per_round, n)]),
-            )  # fmt: skip
-            for length_s, seeds in batches:
+            for length_s, first_seed, count in batches:
+                seeds = range(first_seed + j, first_seed + count, n)  # k-th: scenario k % n
                 if not seeds:
                     continue
                 episode = scenario.episode.model_copy(update={"length_s": length_s})

@@ -1,5 +1,5 @@
 # agents/a3c-road-frame.yaml (the shipped policy's settings) trained behind the cut-in
-# guard (sumo_rl_drive/evaluation/guard.py): while the ego moves toward the other lane in
+# guard (sumo_rl_drive/policies/guard.py): while the ego moves toward the other lane in
 # front of a car that is alongside or would close the gap within 3 s, the guard holds it
 # in its lane, and each step it does so costs the learner 2.0 times how far the guard
 # corrected its action (L1, action units; a step earns at most 1). Made to fine-tune the

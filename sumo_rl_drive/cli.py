@@ -21,7 +21,7 @@ DISTIL_SCENARIOS = tuple(
 
 
 def _network_build(a: argparse.Namespace) -> int:
-    from sumo_rl_drive.network import DrivingSide, RingSpec, build_network
+    from sumo_rl_drive.sim.network import DrivingSide, RingSpec, build_network
 
     spec = RingSpec(length_m=a.length, radius_m=a.radius)
     sides: tuple[DrivingSide, ...] = ("left", "right") if a.side == "both" else (a.side,)
@@ -49,7 +49,7 @@ def _scenario_check(a: argparse.Namespace) -> int:
 
 
 def _scenario_build(a: argparse.Namespace) -> int:
-    from sumo_rl_drive.scenario_build import build_scenario_files
+    from sumo_rl_drive.sim.scenario_build import build_scenario_files
 
     for path in build_scenario_files(Path(a.file), Path(a.out), seed=a.seed):
         print(path)
@@ -103,7 +103,7 @@ def _report(a: argparse.Namespace) -> int:
 
 
 def _distil(a: argparse.Namespace) -> int:
-    from sumo_rl_drive.a3c.distil import DistilConfig, distil_guard
+    from sumo_rl_drive.distillation import DistilConfig, distil_guard
 
     cfg = DistilConfig(
         rounds=a.rounds, episodes_per_round=a.episodes, starts_per_round=a.starts, seed=a.seed

@@ -18,14 +18,11 @@ import yaml
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
 
 from sumo_rl_drive.errors import ConfigError
-from sumo_rl_drive.network import DrivingSide, is_lefthand, read_net_header
 from sumo_rl_drive.reward import RewardSpec, load_reward
+from sumo_rl_drive.sim.cars import CAR_LENGTH_M, CAR_MIN_GAP_M, CAR_TAU_S
+from sumo_rl_drive.sim.network import DrivingSide, is_lefthand, read_net_header
+from sumo_rl_drive.units import KMH_PER_MS
 from sumo_rl_drive.vehicle.model import VehicleParams
-
-#: Background car footprint and car-following parameters (SUMO Krauss) [m, m, s].
-CAR_LENGTH_M = 5.0
-CAR_MIN_GAP_M = 2.5
-CAR_TAU_S = 1.0
 
 Range = tuple[float, float]
 
@@ -78,7 +75,7 @@ class LaneTraffic(_Model):
     @property
     def max_density_per_km(self) -> float:
         """Densest spacing at which SUMO can insert every car at this speed [cars/km]."""
-        return 1000.0 / (CAR_LENGTH_M + CAR_MIN_GAP_M + CAR_TAU_S * self.speed_kmh / 3.6)
+        return 1000.0 / (CAR_LENGTH_M + CAR_MIN_GAP_M + CAR_TAU_S * self.speed_kmh / KMH_PER_MS)
 
 
 class TrafficConfig(_Model):

@@ -38,7 +38,7 @@ class EnvFactory:
         env = HighwayCruiseEnv(sc, action_frame=self.action_frame)
         if self.guard_penalty is None:
             return env
-        from sumo_rl_drive.evaluation.guard import GuardedTraining
+        from sumo_rl_drive.policies.guard import GuardedTraining
 
         return GuardedTraining(env, self.guard_penalty)
 

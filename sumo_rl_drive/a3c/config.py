@@ -96,7 +96,7 @@ class AgentConfig(BaseModel):
     training_guard_penalty: float | None = Field(
         default=None,
         ge=0.0,
-        description="Train behind the cut-in guard (sumo_rl_drive/evaluation/guard.py): "
+        description="Train behind the cut-in guard (sumo_rl_drive/policies/guard.py): "
         "lane changes in front of a faster car are overridden by lane keeping, and each "
         "overridden step's reward is lowered by this times the L1 distance between the "
         "policy's and the guard's action [1/action unit]. null = no guard (the paper's). "

@@ -28,15 +28,16 @@ from sumo_rl_drive.env.observation import (
     wrap_angle,
 )
 from sumo_rl_drive.reward.items import StepData
-from sumo_rl_drive.routes import TrafficPlan, plan_traffic
-from sumo_rl_drive.scenario import CAR_LENGTH_M, Scenario, load_scenario
+from sumo_rl_drive.scenario import Scenario, load_scenario
 from sumo_rl_drive.sim.bridge import Snapshot, SumoBridge
+from sumo_rl_drive.sim.cars import CAR_LENGTH_M, CAR_WIDTH_M, centre_of
 from sumo_rl_drive.sim.footprint import lateral_extent, overlap
 from sumo_rl_drive.sim.road import RoadGeometry
+from sumo_rl_drive.sim.routes import TrafficPlan, plan_traffic
+from sumo_rl_drive.units import KMH_PER_MS
 from sumo_rl_drive.vehicle.controller import EgoVehicle
 from sumo_rl_drive.vehicle.model import KinematicBicycle, VehicleState
 
-CAR_WIDTH_M = 1.8  # SUMO's default passenger width, the background cars' [m]
 ACTION_FRAMES = ("vehicle", "road")
 
 
@@ -187,7 +188,7 @@ class HighwayCruiseEnv(gym.Env[np.ndarray, np.ndarray]):
         edge_margin = min(lo + self.geometry.half_width, self.geometry.half_width - hi)
         offroad = edge_margin < 0
         data = StepData(
-            speed_kmh=state.v_x * 3.6,
+            speed_kmh=state.v_x * KMH_PER_MS,
             lateral_speed=state.v_y,
             lane_offset=p,
             heading_error=heading_error,
@@ -227,8 +228,7 @@ class HighwayCruiseEnv(gym.Env[np.ndarray, np.ndarray]):
         car, prev = snap.ego, self.ego.state
         if car is None:
             raise RuntimeError("SUMO did not report the ego")
-        half = self.params.length / 2
-        x, y = car.x - half * math.cos(car.heading), car.y - half * math.sin(car.heading)
+        x, y = centre_of(car.x, car.y, car.heading, self.params.length)
         a_x = (car.speed - prev.speed) / self.dt
         a_y = car.speed * wrap_angle(car.heading - prev.yaw) / self.dt
         self.ego.state = VehicleState(
@@ -253,8 +253,7 @@ class HighwayCruiseEnv(gym.Env[np.ndarray, np.ndarray]):
         for vid, (x, y) in zip(near.ids, near.xy, strict=False):
             if abs(x) < reach and abs(y) < 3.0:
                 car = snap.cars[vid]
-                cx = car.x - CAR_LENGTH_M / 2 * math.cos(car.heading)
-                cy = car.y - CAR_LENGTH_M / 2 * math.sin(car.heading)
+                cx, cy = centre_of(car.x, car.y, car.heading)
                 if overlap(ego, (cx, cy, car.heading, CAR_LENGTH_M, CAR_WIDTH_M)):
                     return True
         return False

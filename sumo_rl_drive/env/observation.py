@@ -27,8 +27,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from sumo_rl_drive.scenario import CAR_LENGTH_M
 from sumo_rl_drive.sim.bridge import CarState
+from sumo_rl_drive.sim.cars import CAR_LENGTH_M
 from sumo_rl_drive.sim.road import Projection, RoadGeometry
 from sumo_rl_drive.vehicle.model import VehicleState
 

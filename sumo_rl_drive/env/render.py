@@ -10,10 +10,11 @@ import math
 import numpy as np
 from PIL import Image, ImageDraw
 
-from sumo_rl_drive.scenario import CAR_LENGTH_M
 from sumo_rl_drive.sim.bridge import CarState
+from sumo_rl_drive.sim.cars import CAR_LENGTH_M, CAR_WIDTH_M, centre_of
 from sumo_rl_drive.sim.footprint import corners
 from sumo_rl_drive.sim.road import RoadGeometry
+from sumo_rl_drive.units import KMH_PER_MS
 from sumo_rl_drive.vehicle.model import VehicleParams, VehicleState
 
 WIDTH_PX, HEIGHT_PX = 640, 200
@@ -23,7 +24,6 @@ ASPHALT = (70, 70, 74)
 MARKING = (235, 235, 235)
 EGO_COLOUR = (220, 40, 40)
 CAR_COLOURS = ((110, 140, 230), (240, 170, 60))  # traveling, passing lane
-CAR_WIDTH_M = 1.8
 
 
 def draw_frame(
@@ -56,10 +56,9 @@ def draw_frame(
     for k in range(0, n - 1, 4):  # dashed lane divider
         draw.line(mid[k : k + 2], fill=MARKING, width=1)
     for car in cars.values():
-        cx = car.x - CAR_LENGTH_M / 2 * math.cos(car.heading)
-        cy = car.y - CAR_LENGTH_M / 2 * math.sin(car.heading)
+        cx, cy = centre_of(car.x, car.y, car.heading)
         colour = CAR_COLOURS[min(max(car.lane, 0), 1)]
         draw.polygon(px(corners(cx, cy, car.heading, CAR_LENGTH_M, CAR_WIDTH_M)), fill=colour)
     draw.polygon(px(corners(ego.x, ego.y, ego.yaw, params.length, params.width)), fill=EGO_COLOUR)
-    draw.text((6, 4), f"{ego.speed * 3.6:5.1f} km/h", fill=MARKING)
+    draw.text((6, 4), f"{ego.speed * KMH_PER_MS:5.1f} km/h", fill=MARKING)
     return np.asarray(img, dtype=np.uint8)

@@ -19,11 +19,13 @@ import yaml
 
 from sumo_rl_drive.env.highway import HighwayCruiseEnv
 from sumo_rl_drive.errors import ConfigError
-from sumo_rl_drive.evaluation.drivers import LaneKeepingDriver
-from sumo_rl_drive.evaluation.guard import CutInGuard
 from sumo_rl_drive.evaluation.metrics import METRIC_COLUMNS, episode_metrics
+from sumo_rl_drive.policies.guard import CutInGuard
+from sumo_rl_drive.policies.keep_lane import LaneKeepingDriver
 from sumo_rl_drive.report.csv_log import CsvLog
-from sumo_rl_drive.scenario import CAR_LENGTH_M, load_scenario
+from sumo_rl_drive.scenario import load_scenario
+from sumo_rl_drive.sim.cars import centre_of
+from sumo_rl_drive.units import KMH_PER_MS
 
 POLICIES = ("a3c", "sumo", "keep-lane", "random")
 EVALUATION_COLUMNS = ["policy", "episode", "seed", *METRIC_COLUMNS]
@@ -193,8 +195,7 @@ def _run_episode(
             }
         )
         for vid, car in env.nearby_cars.items():
-            cx = car.x - CAR_LENGTH_M / 2 * math.cos(car.heading)
-            cy = car.y - CAR_LENGTH_M / 2 * math.sin(car.heading)
+            cx, cy = centre_of(car.x, car.y, car.heading)
             pr = g.project(cx, cy, last_s.get(vid))  # a car moves a few metres a step
             last_s[vid] = pr.s
             car_rows.append({"t": t, "vehicle": vid, "ring_s": pr.s, "lane": car.lane})
@@ -208,7 +209,7 @@ def _run_episode(
                     "lateral_m": round(pr.d, 3),
                     "x": round(cx, 3),
                     "y": round(cy, 3),
-                    "speed_kmh": round(car.speed * 3.6, 3),
+                    "speed_kmh": round(car.speed * KMH_PER_MS, 3),
                     "lane": car.lane,
                 }
             )

@@ -16,6 +16,7 @@ from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 
 from sumo_rl_drive.atomic import atomic_open
+from sumo_rl_drive.units import KMH_PER_MS
 
 
 def _save(fig: Figure, out: Path) -> Path:
@@ -93,8 +94,8 @@ def frame_strip(
 
     from sumo_rl_drive.env.highway import road_geometry
     from sumo_rl_drive.env.render import draw_frame
-    from sumo_rl_drive.scenario import CAR_LENGTH_M
     from sumo_rl_drive.sim.bridge import CarState
+    from sumo_rl_drive.sim.cars import front_of
     from sumo_rl_drive.vehicle.model import VehicleParams, VehicleState
 
     found = first_overtake(traj)
@@ -116,15 +117,12 @@ def frame_strip(
             yaw = math.atan2(e["y"] - p["y"], e["x"] - p["x"])
         else:
             yaw = geometry.point_at(e["ring_s"])[2]
-        ego = VehicleState(float(e["x"]), float(e["y"]), yaw, float(e["speed_kmh"]) / 3.6)
+        ego = VehicleState(float(e["x"]), float(e["y"]), yaw, float(e["speed_kmh"]) / KMH_PER_MS)
         cars = {}
         for _, c in g[(np.isclose(g["t"], t)) & (g["is_ego"] == 0)].iterrows():
             h = geometry.point_at(c["ring_s"])[2]
-            fx, fy = (
-                c["x"] + CAR_LENGTH_M / 2 * math.cos(h),
-                c["y"] + CAR_LENGTH_M / 2 * math.sin(h),
-            )
-            cars[c["vehicle"]] = CarState(fx, fy, h, c["speed_kmh"] / 3.6, int(c["lane"]))
+            fx, fy = front_of(c["x"], c["y"], h)
+            cars[c["vehicle"]] = CarState(fx, fy, h, c["speed_kmh"] / KMH_PER_MS, int(c["lane"]))
         images.append(draw_frame(geometry, ego, VehicleParams(), cars))
     if not images:
         return None

@@ -18,8 +18,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-KMH_PER_MS = 3.6
-"""[km/h] per [m/s]."""
+from sumo_rl_drive.units import KMH_PER_MS
 
 SPEED_EPS_MS = 1e-3
 """[m/s] below this ego speed the time headway is taken as infinite."""

@@ -19,7 +19,10 @@ from types import TracebackType
 from typing import Any
 
 from sumo_rl_drive.errors import SimulationError
-from sumo_rl_drive.routes import (
+from sumo_rl_drive.scenario import Scenario
+from sumo_rl_drive.sim.cars import front_of
+from sumo_rl_drive.sim.road import RoadGeometry
+from sumo_rl_drive.sim.routes import (
     EGO_SUMO_TYPE,
     EGO_TYPE,
     TrafficPlan,
@@ -27,8 +30,6 @@ from sumo_rl_drive.routes import (
     vtype_id,
     write_route_file,
 )
-from sumo_rl_drive.scenario import Scenario
-from sumo_rl_drive.sim.road import RoadGeometry
 
 EGO_ID = "ego"
 CONTEXT_RANGE_M = 200.0
@@ -294,8 +295,7 @@ class SumoBridge:
             self._subscribed = False
 
     def _move_ego(self, x: float, y: float, heading: float) -> None:
-        half = self.ego_length / 2  # SUMO positions a vehicle by its front bumper
-        fx, fy = x + half * math.cos(heading), y + half * math.sin(heading)
+        fx, fy = front_of(x, y, heading, self.ego_length)
         self._sumo.vehicle.moveToXY(EGO_ID, "", -1, fx, fy, sumo_angle(heading), 2)
 
     def all_cars(self) -> dict[str, CarState]:

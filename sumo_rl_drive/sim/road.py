@@ -17,7 +17,7 @@ from pathlib import Path
 import numpy as np
 
 from sumo_rl_drive.errors import ConfigError
-from sumo_rl_drive.network import RING_EDGES, is_lefthand, read_net_header
+from sumo_rl_drive.sim.network import RING_EDGES, is_lefthand, read_net_header
 
 LOCAL_SEARCH_MAX_D_M = 20.0
 """A projection found near a hint counts only this close to the centreline [m]: other
@@ -104,7 +104,7 @@ class RoadGeometry:
     # ------------------------------------------------------------------ building
     @classmethod
     def from_net_file(cls, path: Path) -> RoadGeometry:
-        """Read a ring built by :mod:`sumo_rl_drive.network` (two lanes per edge)."""
+        """Read a ring built by :mod:`sumo_rl_drive.sim.network` (two lanes per edge)."""
         import sumolib  # the pinned SUMO tools; pure Python, no simulation
 
         if not Path(path).is_file():

@@ -26,7 +26,7 @@ def test_overrides_survive_pickling_for_spawned_workers() -> None:
 
 
 def test_a_guard_penalty_puts_the_env_behind_the_cut_in_guard() -> None:
-    from sumo_rl_drive.evaluation.guard import GuardedTraining
+    from sumo_rl_drive.policies.guard import GuardedTraining
 
     factory = pickle.loads(pickle.dumps(EnvFactory(SCENARIO, None, "road", guard_penalty=0.5)))
     env = factory(seed=0)

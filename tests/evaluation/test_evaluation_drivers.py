@@ -7,7 +7,7 @@ from pathlib import Path
 import pytest
 
 from sumo_rl_drive.env.highway import HighwayCruiseEnv
-from sumo_rl_drive.evaluation.drivers import LaneKeepingDriver
+from sumo_rl_drive.policies.keep_lane import LaneKeepingDriver
 from sumo_rl_drive.scenario import load_scenario
 
 ROOT = Path(__file__).resolve().parents[2]

@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 
 from sumo_rl_drive.env.observation import surroundings
-from sumo_rl_drive.evaluation.guard import CutInGuard, GuardedTraining
+from sumo_rl_drive.policies.guard import CutInGuard, GuardedTraining
 from sumo_rl_drive.sim.bridge import CarState
 from sumo_rl_drive.vehicle.model import VehicleState
 

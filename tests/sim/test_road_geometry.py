@@ -1,6 +1,6 @@
 """RoadGeometry on the shipped rings, against values derived by hand from the ring's design.
 
-The ring (``sumo_rl_drive.network``): the south straight runs along y = -200 from x = 0 to
+The ring (``sumo_rl_drive.sim.network``): the south straight runs along y = -200 from x = 0 to
 x = s = (1770 - 2π·200)/2 = 256.681 m, driven towards +x; the east semicircle is centred
 at (256.681, 0), the west one at (0, 0), both of centreline radius 200 m; lanes are 3.5 m
 wide, so lane centres lie 1.75 m and the road edges 3.5 m either side of the centreline.
@@ -16,7 +16,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from sumo_rl_drive.network import RingSpec, build_network
+from sumo_rl_drive.sim.network import RingSpec, build_network
 from sumo_rl_drive.sim.road import RoadGeometry
 
 R = 200.0  # centreline radius [m]

@@ -23,8 +23,8 @@ import gymnasium
 import numpy as np
 
 from sumo_rl_drive.env.highway import HighwayCruiseEnv
-from sumo_rl_drive.evaluation.drivers import LaneKeepingDriver, lateral_speed
-from sumo_rl_drive.scenario import CAR_LENGTH_M
+from sumo_rl_drive.policies.keep_lane import LaneKeepingDriver, lateral_speed
+from sumo_rl_drive.sim.cars import CAR_LENGTH_M
 
 
 class CutInGuard:

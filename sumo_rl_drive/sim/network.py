@@ -20,6 +20,7 @@ from xml.sax.saxutils import quoteattr
 
 from sumo_rl_drive.atomic import atomic_write_text
 from sumo_rl_drive.errors import ConfigError, SimulationError
+from sumo_rl_drive.units import KMH_PER_MS
 
 DrivingSide = Literal["left", "right"]
 
@@ -28,7 +29,7 @@ RING_EDGES: tuple[str, ...] = ("south", "east", "north", "west")
 
 #: Lane speed limit written into the network [m/s]; traffic speeds come from the
 #: scenario's vehicle types, so one network serves every traffic setting.
-NETWORK_SPEED_LIMIT = 200 / 3.6
+NETWORK_SPEED_LIMIT = 200 / KMH_PER_MS
 
 
 @dataclass(frozen=True)

@@ -11,9 +11,8 @@ import math
 import numpy as np
 
 from sumo_rl_drive.env.highway import HighwayCruiseEnv
+from sumo_rl_drive.units import MS_PER_KMH
 from sumo_rl_drive.vehicle.model import VehicleState
-
-KMH = 1 / 3.6
 
 
 def lateral_speed(state: VehicleState, road_heading: float) -> float:
@@ -38,7 +37,7 @@ class LaneKeepingDriver:
         kd: float = 1.6,  # lateral speed gain [1/s]
     ) -> None:
         self.lane = lane
-        self.v0 = desired_speed_kmh * KMH
+        self.v0 = desired_speed_kmh * MS_PER_KMH
         self.T, self.s0, self.a, self.b = headway_s, min_gap_m, max_accel, comfort_decel
         self.kp, self.kd = kp, kd
 

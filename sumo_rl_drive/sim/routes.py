@@ -13,15 +13,11 @@ from pathlib import Path
 
 import numpy as np
 
-from sumo_rl_drive.network import RING_EDGES
-from sumo_rl_drive.scenario import (
-    CAR_LENGTH_M,
-    CAR_MIN_GAP_M,
-    CAR_TAU_S,
-    Scenario,
-    draw_density,
-)
+from sumo_rl_drive.scenario import Scenario, draw_density
+from sumo_rl_drive.sim.cars import CAR_LENGTH_M, CAR_MIN_GAP_M, CAR_TAU_S
+from sumo_rl_drive.sim.network import RING_EDGES
 from sumo_rl_drive.sim.road import RoadGeometry
+from sumo_rl_drive.units import KMH_PER_MS
 
 LANES = ("traveling", "passing")
 EGO_TYPE = "ego"
@@ -71,7 +67,7 @@ def route_id(edge: str) -> str:
 def laps_needed(scenario: Scenario, geometry: RoadGeometry) -> int:
     """Route repeats so that no car reaches its route's end within an episode."""
     fastest = max(scenario.traffic.traveling.speed_kmh, scenario.traffic.passing.speed_kmh, 200.0)
-    return math.ceil(scenario.episode.length_s * fastest / 3.6 / geometry.length) + 2
+    return math.ceil(scenario.episode.length_s * fastest / KMH_PER_MS / geometry.length) + 2
 
 
 def plan_traffic(
@@ -93,7 +89,7 @@ def plan_traffic(
     if sp == "random":
         sp = (60.0, 120.0)
     ego_kmh = float(rng.uniform(*sp)) if isinstance(sp, tuple) else float(sp)
-    ego = EgoPlacement(ego_lane, ego_s, ego_kmh / 3.6)
+    ego = EgoPlacement(ego_lane, ego_s, ego_kmh / KMH_PER_MS)
     cars: list[CarPlacement] = []
     for lane, traffic in enumerate((scenario.traffic.traveling, scenario.traffic.passing)):
         lane_len = geometry.length  # lane centre lengths differ by ±π·w; cars are placed on s
@@ -109,7 +105,7 @@ def plan_traffic(
         for i in range(n):
             s = (phase + i * spacing) % lane_len
             cars.append(
-                CarPlacement(f"{tag}.{LANES[lane][0]}{i}", lane, s, traffic.speed_kmh / 3.6)
+                CarPlacement(f"{tag}.{LANES[lane][0]}{i}", lane, s, traffic.speed_kmh / KMH_PER_MS)
             )
     return TrafficPlan(ego, tuple(cars))
 
@@ -123,7 +119,7 @@ def types_and_routes_xml(
         lines.append(
             f'    <vType id="{vtype_id(lane)}" length="{CAR_LENGTH_M:g}" '
             f'minGap="{CAR_MIN_GAP_M:g}" '
-            f'tau="{CAR_TAU_S:g}" maxSpeed="{traffic.speed_kmh / 3.6:.4f}" speedFactor="1" '
+            f'tau="{CAR_TAU_S:g}" maxSpeed="{traffic.speed_kmh / KMH_PER_MS:.4f}" speedFactor="1" '
             f'speedDev="0" sigma="0" accel="2.6" decel="4.5" emergencyDecel="9" '
             f'lcStrategic="-1" lcCooperative="-1" lcSpeedGain="0" lcKeepRight="0" '
             f'color="{"0.6,0.6,0.9" if lane == 0 else "0.9,0.6,0.3"}"/>'
@@ -135,7 +131,7 @@ def types_and_routes_xml(
     )
     lines.append(
         f'    <vType id="{EGO_SUMO_TYPE}" length="{ego_length:g}" width="{ego_width:g}" '
-        f'maxSpeed="{EGO_SUMO_SPEED_KMH / 3.6:.4f}" speedFactor="1" speedDev="0" sigma="0" '
+        f'maxSpeed="{EGO_SUMO_SPEED_KMH / KMH_PER_MS:.4f}" speedFactor="1" speedDev="0" sigma="0" '
         f'accel="2.6" decel="4.5" emergencyDecel="9" color="1,0,1"/>'
     )
     laps = laps_needed(scenario, geometry)

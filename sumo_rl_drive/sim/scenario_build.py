@@ -8,9 +8,9 @@ from pathlib import Path
 
 import numpy as np
 
-from sumo_rl_drive.routes import plan_traffic, write_route_file, write_sumocfg
 from sumo_rl_drive.scenario import load_scenario
 from sumo_rl_drive.sim.road import RoadGeometry
+from sumo_rl_drive.sim.routes import plan_traffic, write_route_file, write_sumocfg
 
 
 def build_scenario_files(scenario_file: Path, out_dir: Path, seed: int | None = None) -> list[Path]:

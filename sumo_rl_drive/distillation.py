@@ -27,7 +27,7 @@ from sumo_rl_drive.a3c.networks import Actor, build_models
 from sumo_rl_drive.atomic import atomic_open, atomic_write_text
 from sumo_rl_drive.env.highway import HighwayCruiseEnv
 from sumo_rl_drive.errors import ConfigError
-from sumo_rl_drive.evaluation.guard import CutInGuard
+from sumo_rl_drive.policies.guard import CutInGuard
 from sumo_rl_drive.scenario import Scenario, load_scenario
 
 

@@ -101,12 +101,10 @@ def bench_learner_cli(scenario_file: str, agent_file: str, steps: int, seed: int
     """Print bare-env vs A3C (1 and 2 workers) steps/s and memory per worker."""
     from sumo_rl_drive.a3c.bench import bench_learner
     from sumo_rl_drive.a3c.config import load_agent
-    from sumo_rl_drive.training import EnvFactory
+    from sumo_rl_drive.training import HighwayEnvFactory
 
-    load_scenario(scenario_file)  # fail early, in this process, on a bad file
-    r = bench_learner(
-        EnvFactory(str(Path(scenario_file).resolve())), load_agent(agent_file), steps, seed
-    )
+    scenario = load_scenario(scenario_file)  # fail early, in this process, on a bad file
+    r = bench_learner(HighwayEnvFactory(scenario), load_agent(agent_file), steps, seed)
     for k, v in r.items():
         print(f"{k:32s} {v}")
     print(json.dumps(r))

@@ -103,6 +103,7 @@ def _report(a: argparse.Namespace) -> int:
 
 
 def _distil(a: argparse.Namespace) -> int:
+    from sumo_rl_drive import output_files
     from sumo_rl_drive.distillation import DistilConfig, distil_guard
 
     cfg = DistilConfig(
@@ -114,7 +115,7 @@ def _distil(a: argparse.Namespace) -> int:
             f"round {r.round}: {r.steps} steps, guard relabelled {r.override_share:.2%}, "
             f"{r.collisions} collisions, {r.offroad} off-road, loss {r.loss:.4f}"
         )
-    print(f"wrote {a.out} and {Path(a.out).with_suffix('.csv')}")
+    print(f"wrote {a.out} and {output_files.distil_rounds(Path(a.out))}")
     return 0
 
 

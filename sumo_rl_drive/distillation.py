@@ -22,12 +22,14 @@ import numpy as np
 import pandas as pd
 import torch
 
+from sumo_rl_drive import output_files
 from sumo_rl_drive.a3c.checkpoint import Checkpoint, read_checkpoint
 from sumo_rl_drive.a3c.networks import Actor, build_models
 from sumo_rl_drive.atomic import atomic_open, atomic_write_text
 from sumo_rl_drive.env.highway import HighwayCruiseEnv
 from sumo_rl_drive.errors import ConfigError
 from sumo_rl_drive.policies.guard import CutInGuard
+from sumo_rl_drive.policies.trained import policy_env
 from sumo_rl_drive.scenario import Scenario, load_scenario
 
 
@@ -115,7 +117,7 @@ def distil_guard(
     with atomic_open(out) as f:
         torch.save(payload, f)
     table = pd.DataFrame([asdict(rep) for rep in reports])
-    atomic_write_text(out.with_suffix(".csv"), table.to_csv(index=False))
+    atomic_write_text(output_files.distil_rounds(out), table.to_csv(index=False))
     return reports
 
 
@@ -147,7 +149,7 @@ def _distil(
                     continue
                 episode = scenario.episode.model_copy(update={"length_s": length_s})
                 sized = scenario.model_copy(update={"episode": episode})
-                env = HighwayCruiseEnv(sized, action_frame=ckpt.agent.action_frame)
+                env = policy_env(ckpt, sized)
                 try:
                     for seed in seeds:
                         end = _drive(env, seed, student, teacher, guard, data, cfg, rng)

@@ -24,3 +24,25 @@ def source_digest(root: Path = PACKAGE_DIR) -> str:
         h.update(path.read_bytes())
         h.update(b"\0")
     return h.hexdigest()[:16]
+
+
+def versions() -> dict[str, str]:
+    """Versions of what a run depends on, for the run's ``config.yaml``."""
+    import platform
+
+    import gymnasium
+    import numpy
+    import sumolib
+    import torch
+
+    import sumo_rl_drive
+
+    return {
+        "python": platform.python_version(),
+        "torch": str(torch.__version__),
+        "numpy": numpy.__version__,
+        "gymnasium": gymnasium.__version__,
+        "sumo_rl_drive": sumo_rl_drive.__version__,
+        "sumolib": getattr(sumolib, "__version__", "1.28.0"),
+        "source_digest": source_digest(),
+    }

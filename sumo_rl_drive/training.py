@@ -7,32 +7,35 @@ configuration written next to the reports.
 
 from __future__ import annotations
 
-import platform
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 import gymnasium
 
-from sumo_rl_drive.provenance import source_digest
+from sumo_rl_drive.env.settings import ActionFrame
 from sumo_rl_drive.reward import load_reward
-from sumo_rl_drive.scenario import load_scenario
+from sumo_rl_drive.scenario import Scenario, load_scenario
 
 
 @dataclass(frozen=True)
-class EnvFactory:
-    """Builds the highway env of one worker; picklable, so spawned workers can call it."""
+class HighwayEnvFactory:
+    """Builds the highway env of one worker; picklable, so spawned workers can call it.
 
-    scenario_file: str
+    It carries the validated :class:`Scenario` itself, not its file: every worker, also a
+    replacement started after the file was edited, trains on what ``config.yaml`` records.
+    """
+
+    scenario: Scenario
     reward: str | dict[str, Any] | None = None  # overrides the scenario's reward if set
-    action_frame: str = "vehicle"  # see HighwayCruiseEnv
+    action_frame: ActionFrame = "vehicle"  # see sumo_rl_drive.env.settings
     guard_penalty: float | None = None  # train behind the cut-in guard if set (AgentConfig)
 
     def __call__(self, seed: int) -> gymnasium.Env[Any, Any]:
         """A new env; the worker's first ``reset(seed=seed)`` seeds it and starts SUMO."""
         from sumo_rl_drive.env.highway import HighwayCruiseEnv
 
-        sc = load_scenario(self.scenario_file)
+        sc = self.scenario
         if self.reward is not None:
             sc = sc.model_copy(update={"reward": self.reward})
         env = HighwayCruiseEnv(sc, action_frame=self.action_frame)
@@ -41,25 +44,6 @@ class EnvFactory:
         from sumo_rl_drive.policies.guard import GuardedTraining
 
         return GuardedTraining(env, self.guard_penalty)
-
-
-def versions() -> dict[str, str]:
-    """Versions of what a run depends on, for the run's config file."""
-    import numpy
-    import sumolib
-    import torch
-
-    import sumo_rl_drive
-
-    return {
-        "sumo_rl_drive": sumo_rl_drive.__version__,
-        "python": platform.python_version(),
-        "torch": torch.__version__,
-        "numpy": numpy.__version__,
-        "gymnasium": gymnasium.__version__,
-        "sumolib": getattr(sumolib, "__version__", "1.28.0"),
-        "source_digest": source_digest(),
-    }
 
 
 def run_training(
@@ -89,12 +73,11 @@ def run_training(
             else None
         ),
         "agent_file": str(Path(agent).resolve()),
-        "versions": versions(),
     }
     summary = train(
         TrainConfig(
-            env_factory=EnvFactory(
-                str(Path(scenario).resolve()),
+            env_factory=HighwayEnvFactory(
+                sc,
                 agent_cfg.training_reward,
                 agent_cfg.action_frame,
                 agent_cfg.training_guard_penalty,

@@ -4,17 +4,11 @@ from __future__ import annotations
 
 import copy
 import tempfile
-from pathlib import Path
 from typing import Any
 
 import pytest
 import yaml
-
-ROOT = Path(__file__).resolve().parents[1]
-NETWORKS = ROOT / "networks"
-ROUTES = ROOT / "routes"
-LEFT_NET = NETWORKS / "ring-r200-lefthand.net.xml"
-RIGHT_NET = NETWORKS / "ring-r200-righthand.net.xml"
+from helpers import LEFT_NET, RIGHT_NET, ROUTES
 
 
 @pytest.fixture(scope="session")
@@ -48,18 +42,3 @@ def _sumo_temp_files_in_tmp_path(request: pytest.FixtureRequest) -> None:
     if request.node.get_closest_marker("sumo") is not None:
         tmp_path = request.getfixturevalue("tmp_path")
         request.getfixturevalue("monkeypatch").setattr(tempfile, "tempdir", str(tmp_path))
-
-
-def shared_models(agent: Any, obs_size: int, action_size: int) -> Any:
-    """Fresh A3C networks and SharedRMSprop optimizers for ``agent`` (not in shared memory)."""
-    from sumo_rl_drive.a3c.networks import build_models
-    from sumo_rl_drive.a3c.shared_rmsprop import SharedRMSprop
-    from sumo_rl_drive.a3c.worker import SharedModels
-
-    actor, critic = build_models(obs_size, action_size, agent)
-    return SharedModels(
-        actor,
-        critic,
-        SharedRMSprop(actor.parameters(), lr=1e-3),
-        SharedRMSprop(critic.parameters(), lr=1e-3),
-    )

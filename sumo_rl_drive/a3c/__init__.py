@@ -2,7 +2,7 @@
 
 Public API: :func:`train` with :class:`TrainConfig` -> :class:`TrainSummary`;
 :func:`load_agent` -> :class:`AgentConfig`; :func:`load_policy` -> (:class:`PolicyActor`,
-metadata); :func:`bench_learner`.
+:class:`Checkpoint`); :func:`bench_learner`.
 """
 
 from __future__ import annotations

@@ -29,11 +29,11 @@ import torch
 
 from sumo_rl_drive.a3c.config import AgentConfig, agent_from_dict
 from sumo_rl_drive.a3c.networks import Actor, build_models
-from sumo_rl_drive.a3c.worker import SharedModels
+from sumo_rl_drive.a3c.shared_models import SharedModels
 from sumo_rl_drive.atomic import atomic_open
+from sumo_rl_drive.env.settings import ActionFrame
 from sumo_rl_drive.errors import CheckpointError, ConfigError, TrainingError
 
-CHECKPOINT_NAME = "checkpoint.pt"
 FORMAT = "sumo_rl_drive.a3c.checkpoint/1"
 _KEYS = (
     "format",
@@ -71,6 +71,11 @@ class Checkpoint:
     seed: int
     worker_launches: tuple[int, ...]
     payload: dict[str, Any]
+
+    @property
+    def action_frame(self) -> ActionFrame:
+        """The env's action frame the policy was trained in (an env setting)."""
+        return self.agent.action_frame
 
 
 def all_finite(module: torch.nn.Module) -> bool:
@@ -249,8 +254,8 @@ class PolicyActor:
         return out
 
 
-def load_policy(path: str | Path) -> tuple[PolicyActor, dict[str, Any]]:
-    """The actor of a checkpoint, plus its metadata (agent, sizes, progress, seed).
+def load_policy(path: str | Path) -> tuple[PolicyActor, Checkpoint]:
+    """The actor of a checkpoint (acting with the checkpoint's seed), and the checkpoint.
 
     Raises:
         CheckpointError: as :func:`read_checkpoint`, or the weights do not fit.
@@ -261,12 +266,4 @@ def load_policy(path: str | Path) -> tuple[PolicyActor, dict[str, Any]]:
         actor.load_state_dict(ckpt.payload["actor"])
     except RuntimeError as exc:
         raise CheckpointError(f"{path}: actor weights do not fit ({_first_line(exc)})") from exc
-    meta: dict[str, Any] = {
-        "path": str(path),
-        "agent": ckpt.agent.model_dump(mode="json"),
-        "obs_size": ckpt.obs_size,
-        "action_size": ckpt.action_size,
-        "seed": ckpt.seed,
-        **vars(ckpt.progress),
-    }
-    return PolicyActor(actor, seed=ckpt.seed), meta
+    return PolicyActor(actor, seed=ckpt.seed), ckpt

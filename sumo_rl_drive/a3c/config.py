@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 from pathlib import Path
-from typing import Any, Literal
+from typing import Any
 
 import yaml
 from pydantic import (
@@ -16,6 +16,7 @@ from pydantic import (
     model_validator,
 )
 
+from sumo_rl_drive.env.settings import ActionFrame
 from sumo_rl_drive.errors import ConfigError
 
 
@@ -108,7 +109,7 @@ class AgentConfig(BaseModel):
         "every rollout, kept in the networks' state, so checkpoints and evaluation carry "
         "it; clipped to ±5 std) before the networks. false = the env's fixed scaling only.",
     )
-    action_frame: Literal["vehicle", "road"] = Field(
+    action_frame: ActionFrame = Field(
         default="vehicle",
         description="Frame of the policy's lateral action (see HighwayCruiseEnv): 'vehicle' "
         "(the paper's, a_y = 0 drives straight on) or 'road' (a_y = 0 follows the road's "

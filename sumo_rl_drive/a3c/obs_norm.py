@@ -13,14 +13,14 @@ from __future__ import annotations
 import torch
 from torch import nn
 
-CLIP = 5.0
+NORM_CLIP_STD = 5.0
 """Normalised features are clipped to ±this [std]."""
 EPS = 1e-8
 """Added to the variance before the square root (features that never varied stay 0)."""
 
 
 class ObsNorm(nn.Module):
-    """``forward(obs) = clip((obs - mean) / sqrt(var + EPS), ±CLIP)``; identity until the
+    """``forward(obs) = clip((obs - mean) / sqrt(var + EPS), ±NORM_CLIP_STD)``; identity until the
     first :meth:`update`."""
 
     count: torch.Tensor
@@ -44,7 +44,7 @@ class ObsNorm(nn.Module):
             return obs
         mean = self.mean.to(obs.dtype)
         std = (self.var + EPS).sqrt().to(obs.dtype)
-        return ((obs - mean) / std).clamp(-CLIP, CLIP)
+        return ((obs - mean) / std).clamp(-NORM_CLIP_STD, NORM_CLIP_STD)
 
     @torch.no_grad()
     def update(self, batch: torch.Tensor) -> None:

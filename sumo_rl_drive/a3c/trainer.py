@@ -14,136 +14,34 @@ without calling ``reset`` (so an env should start its simulator in ``reset``, no
 
 from __future__ import annotations
 
-import dataclasses
-import hashlib
 import os
-import platform
 import sys
 import time
-from collections.abc import Callable, Mapping
-from dataclasses import dataclass, field
-from pathlib import Path
-from typing import Any, Literal
+from typing import Any
 
 import gymnasium
-import numpy as np
 import torch
 import torch.multiprocessing as mp
-import yaml
 from tqdm import tqdm
 
-from sumo_rl_drive.a3c.checkpoint import (
-    CHECKPOINT_NAME,
-    Checkpoint,
-    Progress,
-    all_finite,
-    read_checkpoint,
-    restore_shared,
-    save_checkpoint,
-)
-from sumo_rl_drive.a3c.config import AgentConfig
-from sumo_rl_drive.a3c.networks import build_models
-from sumo_rl_drive.a3c.shared_rmsprop import SharedRMSprop
-from sumo_rl_drive.a3c.worker import (
-    EnvFactory,
-    EpisodeDone,
-    Message,
-    RolloutDone,
-    SharedModels,
-    WorkerExit,
-    WorkerPool,
-    WorkerSpec,
-)
-from sumo_rl_drive.errors import CheckpointError, ConfigError, TrainingError
+from sumo_rl_drive import output_files
+from sumo_rl_drive.a3c import run_folder
+from sumo_rl_drive.a3c.checkpoint import Progress, all_finite, restore_shared, save_checkpoint
+from sumo_rl_drive.a3c.episodes import EpisodeRecord
+from sumo_rl_drive.a3c.messages import Message, RolloutDone, WorkerExit
+from sumo_rl_drive.a3c.pool import WorkerPool
+from sumo_rl_drive.a3c.run_stats import RunStatistics
+from sumo_rl_drive.a3c.shared_models import SharedModels, build_shared_models
+from sumo_rl_drive.a3c.train_config import TrainConfig, TrainerStatus, TrainSummary
+from sumo_rl_drive.a3c.worker import EnvFactory, WorkerSpec
+from sumo_rl_drive.errors import ConfigError, TrainingError
 from sumo_rl_drive.provenance import source_digest
-from sumo_rl_drive.report.csv_log import (
-    EPISODE_COLUMNS,
-    EPISODES_NAME,
-    PROGRESS_COLUMNS,
-    PROGRESS_NAME,
-    TrainingReport,
-    last_value,
-    repair_csv,
-)
 
-CONFIG_NAME = "config.yaml"
 _POLL_S = 0.05  # supervision period [s]
 _FINITE_CHECK_S = 1.0  # period of the NaN/inf check of the shared model [s]
 _NAN_CONFIRMATIONS = 3  # re-reads, _POLL_S apart, before non-finite weights stop a run
 
-
-@dataclass(frozen=True)
-class TrainerStatus:
-    """What the ``monitor`` hook receives on every supervision tick (trainer process)."""
-
-    global_step: int
-    steps: int  # the budget
-    worker_pids: Mapping[int, int]  # worker slot -> pid of its live process
-    worker_restarts: int
-
-
-@dataclass(frozen=True)
-class TrainConfig:
-    """One training run. ``env_factory(seed)`` must be picklable (module-level or partial)."""
-
-    env_factory: EnvFactory
-    agent: AgentConfig
-    out_dir: Path
-    steps: int  # global step budget, in total (a resumed run stops at the same budget)
-    workers: int = 2
-    seed: int = 0
-    resume: bool = False
-    init_from: Path | None = None  # a fresh run starts from this checkpoint's weights
-    resolved_config: Mapping[str, Any] = field(default_factory=dict)  # into config.yaml
-    progress: bool = False  # tqdm bar on stderr and a final summary line on stdout
-    start_method: Literal["spawn", "forkserver"] = "spawn"
-    join_timeout_s: float = 30.0  # after the budget, wait this long, then terminate [s]
-    max_worker_restarts: int = 10  # replacements allowed per session before giving up
-    monitor: Callable[[TrainerStatus], None] | None = None  # called every tick (~50 ms)
-
-    def __post_init__(self) -> None:
-        checks = [
-            (self.steps >= 1, "steps", "an integer >= 1"),
-            (self.workers >= 1, "workers", "an integer >= 1"),
-            (self.seed >= 0, "seed", "an integer >= 0"),
-            (
-                self.start_method in ("spawn", "forkserver"),
-                "start_method",
-                "'spawn' or 'forkserver'",
-            ),
-            (self.join_timeout_s > 0, "join_timeout_s", "> 0"),
-            (self.max_worker_restarts >= 0, "max_worker_restarts", ">= 0"),
-            (
-                not (self.resume and self.init_from is not None),
-                "init_from",
-                "unset on resume (the run's own checkpoint is used)",
-            ),
-        ]
-        for ok, name, allowed in checks:
-            if not ok:
-                raise ConfigError(
-                    f"TrainConfig: field '{name}' must be {allowed}, got {getattr(self, name)!r}"
-                )
-        object.__setattr__(self, "out_dir", Path(self.out_dir))
-        if self.init_from is not None:
-            object.__setattr__(self, "init_from", Path(self.init_from))
-
-
-@dataclass(frozen=True)
-class TrainSummary:
-    """Outcome of :func:`train`. Cumulative figures include the sessions before a resume."""
-
-    out_dir: Path
-    checkpoint: Path
-    global_step: int
-    episodes: int
-    sim_time_s: float  # cumulative simulated time [s]
-    wall_time_s: float  # cumulative wall time [s]
-    steps_per_s: float  # this session, from its first to its last env step [steps/s]
-    mean_return: float | None  # mean of this session's last (up to) 100 episode returns
-    collisions_per_1000s: float | None  # cumulative, per 1000 s simulated
-    worker_restarts: int
-    worker_peak_rss_mb: tuple[float, ...]  # per worker process that exited normally [MiB]
+__all__ = ["TrainConfig", "TrainSummary", "TrainerStatus", "train"]
 
 
 def train(config: TrainConfig) -> TrainSummary:
@@ -165,25 +63,21 @@ def train(config: TrainConfig) -> TrainSummary:
 
 def _train(config: TrainConfig) -> TrainSummary:
     obs_size, action_size = _env_sizes(config.env_factory, config.seed)
-    ckpt = _checkpoint_to_resume(config, obs_size, action_size)
-    shared = _build_shared(config.agent, obs_size, action_size, config.seed)
+    ckpt = run_folder.checkpoint_to_resume(config, obs_size, action_size)
+    shared = build_shared_models(config.agent, obs_size, action_size, config.seed)
     start, launches = Progress(), [0] * config.workers
     init_record = None
     if config.init_from is not None:  # weights and optimizer statistics; counters from 0
-        init = _checked(config.init_from, config, obs_size, action_size)
+        init = run_folder.checked_checkpoint(config.init_from, config.agent, obs_size, action_size)
         restore_shared(init, shared, where=str(config.init_from))
-        init_record = {
-            "file": str(config.init_from.resolve()),
-            "sha256": hashlib.sha256(config.init_from.read_bytes()).hexdigest(),
-            "global_step": init.progress.global_step,
-        }
+        init_record = run_folder.init_record(config.init_from, init)
     if ckpt is not None:
-        init_record = _previous_init_record(config.out_dir)
-        restore_shared(ckpt, shared, where=str(config.out_dir / CHECKPOINT_NAME))
-        start = _repair_reports(config.out_dir, ckpt.progress)
+        init_record = run_folder.previous_init_record(config.out_dir)
+        restore_shared(ckpt, shared, where=str(config.out_dir / output_files.CHECKPOINT))
+        start = run_folder.repair_reports(config.out_dir, ckpt.progress)
         launches = list(ckpt.worker_launches)
         launches += [0] * max(0, config.workers - len(launches))
-    _write_run_config(config, obs_size, action_size, start.global_step, init_record)
+    run_folder.write_run_config(config, obs_size, action_size, start.global_step, init_record)
     return _Session(config, shared, obs_size, action_size, start, launches).run()
 
 
@@ -199,137 +93,6 @@ def _env_sizes(env_factory: EnvFactory, seed: int) -> tuple[int, int]:
     if not isinstance(act, gymnasium.spaces.Box) or len(act.shape) != 1:
         raise ConfigError(f"env: action space must be a 1-D Box in [-1, 1], got {act}")
     return int(obs.shape[0]), int(act.shape[0])
-
-
-def _checkpoint_to_resume(
-    config: TrainConfig, obs_size: int, action_size: int
-) -> Checkpoint | None:
-    out = config.out_dir
-    out.mkdir(parents=True, exist_ok=True)
-    path = out / CHECKPOINT_NAME
-    if not config.resume:
-        existing = [p.name for p in (path, out / EPISODES_NAME, out / PROGRESS_NAME) if p.exists()]
-        if existing:
-            raise ConfigError(
-                f"{out}: already holds a run ({', '.join(existing)}); "
-                "pass resume=True or choose a new out_dir"
-            )
-        return None
-    return _checked(path, config, obs_size, action_size)
-
-
-def _checked(path: Path, config: TrainConfig, obs_size: int, action_size: int) -> Checkpoint:
-    """The checkpoint at ``path`` if its networks fit the env and the agent config."""
-    ckpt = read_checkpoint(path)
-    if (ckpt.obs_size, ckpt.action_size) != (obs_size, action_size):
-        raise CheckpointError(
-            f"{path}: made for obs/action sizes {ckpt.obs_size}/"
-            f"{ckpt.action_size}, the env has {obs_size}/{action_size}"
-        )
-    if ckpt.agent.hidden_sizes != config.agent.hidden_sizes:
-        raise CheckpointError(
-            f"{path}: hidden sizes {list(ckpt.agent.hidden_sizes)}, the agent "
-            f"config has {list(config.agent.hidden_sizes)}"
-        )
-    old, new = ckpt.agent.model_dump(), config.agent.model_dump()
-    changed = [k for k in new if old.get(k) != new[k]]
-    if changed:
-        print(f"a3c: starting from {path} with changed agent fields {changed}", file=sys.stderr)
-    return ckpt
-
-
-def _previous_init_record(out: Path) -> Any:
-    """The ``init_from`` record of the run being resumed (None if it started fresh)."""
-    try:
-        doc = yaml.safe_load((out / CONFIG_NAME).read_text(encoding="utf-8"))
-        return doc["train"]["init_from"]
-    except (OSError, yaml.YAMLError, KeyError, TypeError):
-        return None
-
-
-def _repair_reports(out: Path, progress: Progress) -> Progress:
-    """Cut both CSVs back to the checkpoint's global step; continue the episode numbering."""
-    try:
-        repair_csv(out / EPISODES_NAME, EPISODE_COLUMNS, progress.global_step)
-        repair_csv(out / PROGRESS_NAME, PROGRESS_COLUMNS, progress.global_step)
-    except ValueError as exc:
-        raise CheckpointError(f"cannot resume: {exc}") from exc
-    last = last_value(out / EPISODES_NAME, "episode")
-    episodes = max(progress.episodes, int(last) if last else 0)
-    return dataclasses.replace(progress, episodes=episodes)
-
-
-def _build_shared(agent: AgentConfig, obs_size: int, action_size: int, seed: int) -> SharedModels:
-    with torch.random.fork_rng():
-        torch.manual_seed(seed)
-        actor, critic = build_models(obs_size, action_size, agent)
-    actor.share_memory()
-    critic.share_memory()
-    alpha, eps = agent.rmsprop_alpha, agent.rmsprop_eps
-    return SharedModels(
-        actor,
-        critic,
-        SharedRMSprop(actor.parameters(), agent.lr_actor, alpha, eps).share_memory(),
-        SharedRMSprop(critic.parameters(), agent.lr_critic, alpha, eps).share_memory(),
-    )
-
-
-def _write_run_config(
-    config: TrainConfig,
-    obs_size: int,
-    action_size: int,
-    start_step: int,
-    init_record: Mapping[str, Any] | None,
-) -> None:
-    """``config.yaml``: the caller's resolved config plus agent, run settings and versions."""
-    factory = config.env_factory
-    func = getattr(factory, "func", factory)  # functools.partial -> the wrapped function
-    versions = config.resolved_config.get("versions")
-    caller_versions = _plain(versions) if isinstance(versions, Mapping) else {}
-    doc = {
-        **_plain(dict(config.resolved_config)),
-        "agent": config.agent.model_dump(mode="json"),
-        "train": {
-            "steps": config.steps,
-            "workers": config.workers,
-            "seed": config.seed,
-            "resume": config.resume,
-            "resumed_from_step": start_step,
-            "init_from": init_record,  # file, sha256 and global step of the weights started from
-            "start_method": config.start_method,
-            "out_dir": str(config.out_dir),
-        },
-        "env": {
-            "factory": f"{getattr(func, '__module__', '?')}."
-            f"{getattr(func, '__qualname__', type(func).__name__)}",
-            "obs_size": obs_size,
-            "action_size": action_size,
-        },
-        "versions": {
-            "python": platform.python_version(),
-            "torch": torch.__version__,
-            "numpy": np.__version__,
-            "gymnasium": gymnasium.__version__,
-            **caller_versions,
-        },
-    }
-    path = config.out_dir / CONFIG_NAME
-    tmp = path.with_name(f".{path.name}.tmp")
-    tmp.write_text(yaml.safe_dump(_plain(doc), sort_keys=False), encoding="utf-8")
-    tmp.replace(path)
-
-
-def _plain(obj: Any) -> Any:
-    """``obj`` with containers as dicts/lists and leaves YAML can represent (else ``str``)."""
-    if isinstance(obj, Mapping):
-        return {str(k): _plain(v) for k, v in obj.items()}
-    if isinstance(obj, list | tuple | set):
-        return [_plain(v) for v in obj]
-    if isinstance(obj, np.generic):
-        return obj.item()
-    if obj is None or isinstance(obj, bool | float) or type(obj) is int:
-        return obj
-    return str(obj)  # also turns str subclasses such as torch's version into str
 
 
 class _Session:
@@ -348,7 +111,7 @@ class _Session:
         self.shared = shared
         self.sizes = (obs_size, action_size)
         self.start = start
-        self.ckpt_path = config.out_dir / CHECKPOINT_NAME
+        self.ckpt_path = config.out_dir / output_files.CHECKPOINT
         self.t0 = time.perf_counter()
         ctx = mp.get_context(config.start_method)
         self.counter = ctx.Value("q", start.global_step, lock=ctx.Lock())
@@ -375,7 +138,7 @@ class _Session:
             config.max_worker_restarts,
             config.join_timeout_s,
         )
-        self.report = TrainingReport(
+        self.report = RunStatistics(
             config.out_dir,
             config.agent.report_every,
             global_step=start.global_step,
@@ -455,9 +218,7 @@ class _Session:
         # still be on their way when the step counter reaches it
         if self.report.maybe_report(min(gstep, cfg.steps - 1)) and self.report.last_row is not None:
             row = self.report.last_row
-            bar.set_postfix(
-                ret=row["mean_return"], col_1000s=row["collisions_per_1000s"], refresh=False
-            )
+            bar.set_postfix(ret=row.mean_return, col_1000s=row.collisions_per_1000s, refresh=False)
         if gstep >= self.next_ckpt:
             self._save(gstep)
             self.next_ckpt = self._next_multiple(gstep, cfg.agent.checkpoint_every)
@@ -470,17 +231,8 @@ class _Session:
         return False
 
     def _handle(self, msg: Message) -> None:
-        if isinstance(msg, EpisodeDone):
-            self.report.episode(
-                worker=msg.slot,
-                global_step=msg.global_step,
-                steps=msg.steps,
-                sim_time_s=msg.sim_time_s,
-                ret=msg.ret,
-                end=msg.end,
-                collisions=msg.collisions,
-                mean_speed_kmh=msg.mean_speed_kmh,
-            )
+        if isinstance(msg, EpisodeRecord):
+            self.report.episode(msg)
         elif isinstance(msg, RolloutDone):
             self.report.add_sim_time(msg.sim_time_s)
         elif isinstance(msg, WorkerExit) and msg.peak_rss_kb >= 0:

@@ -19,7 +19,7 @@ import gymnasium as gym
 import numpy as np
 
 from sumo_rl_drive.env.observation import (
-    CLIP,
+    OBS_CLIP,
     OBS_SIZE,
     Surroundings,
     build_observation,
@@ -27,6 +27,7 @@ from sumo_rl_drive.env.observation import (
     surroundings,
     wrap_angle,
 )
+from sumo_rl_drive.env.settings import ACTION_FRAMES, EGO_DRIVERS, ActionFrame, EgoDriver
 from sumo_rl_drive.reward.items import StepData
 from sumo_rl_drive.scenario import Scenario, load_scenario
 from sumo_rl_drive.sim.bridge import Snapshot, SumoBridge
@@ -37,8 +38,6 @@ from sumo_rl_drive.sim.routes import TrafficPlan, plan_traffic
 from sumo_rl_drive.units import KMH_PER_MS
 from sumo_rl_drive.vehicle.controller import EgoVehicle
 from sumo_rl_drive.vehicle.model import KinematicBicycle, VehicleState
-
-ACTION_FRAMES = ("vehicle", "road")
 
 
 @lru_cache(maxsize=8)
@@ -56,17 +55,14 @@ class HighwayCruiseEnv(gym.Env[np.ndarray, np.ndarray]):
         self,
         scenario: str | Path | Scenario = "routes/highway.yaml",
         render_mode: str | None = None,
-        ego_driver: str = "policy",
-        action_frame: str = "vehicle",
+        ego_driver: EgoDriver = "policy",
+        action_frame: ActionFrame = "vehicle",
     ):
         """``ego_driver="sumo"`` lets SUMO's own models drive the ego (the ``sumo``
         baseline): actions are ignored and the step is scored with SUMO's motion.
 
-        ``action_frame="vehicle"`` (the paper's): ``a_y`` is the lateral acceleration in
-        the ego's frame, so ``a_y = 0`` drives straight on. ``"road"``: the centripetal
-        acceleration of the road at the ego, ``v²·κ``, is added to the scaled ``a_y``, so
-        ``a_y = 0`` follows the road's curve and the policy only steers relative to the
-        lane (a curvature feed-forward, as lateral controllers of real cars have).
+        ``action_frame``: what the lateral action means (:mod:`sumo_rl_drive.env.settings`;
+        ``"road"`` is a curvature feed-forward, as lateral controllers of real cars have).
         ``info["accel_y"]`` and the reward see the total.
         """
         self.scenario = scenario if isinstance(scenario, Scenario) else load_scenario(scenario)
@@ -87,8 +83,10 @@ class HighwayCruiseEnv(gym.Env[np.ndarray, np.ndarray]):
         self.dt = self.scenario.episode.step_length_s
         self.max_steps = self.scenario.episode.max_steps
         self.action_space = gym.spaces.Box(-1.0, 1.0, shape=(2,), dtype=np.float32)
-        self.observation_space = gym.spaces.Box(-CLIP, CLIP, shape=(OBS_SIZE,), dtype=np.float32)
-        if ego_driver not in ("policy", "sumo"):
+        self.observation_space = gym.spaces.Box(
+            -OBS_CLIP, OBS_CLIP, shape=(OBS_SIZE,), dtype=np.float32
+        )
+        if ego_driver not in EGO_DRIVERS:
             raise ValueError(f"ego_driver {ego_driver!r}: allowed 'policy', 'sumo'")
         self.sumo_drives_ego = ego_driver == "sumo"
         if action_frame not in ACTION_FRAMES:
@@ -246,6 +244,21 @@ class HighwayCruiseEnv(gym.Env[np.ndarray, np.ndarray]):
         v = self.ego.state.speed
         k = np.interp(self._ring_s, s_table, k_table, period=self.geometry.length)
         return v * v * float(k)
+
+    def action_for(self, a_x: float, a_y: float) -> tuple[float, float]:
+        """The action, unclipped, that asks for ``(a_x, a_y)`` now [m/s², ego frame, ``a_y``
+        + to the left]: the inverse of :meth:`step`'s scaling (the action frame's share
+        taken off ``a_y``, which is mirrored in right-hand traffic)."""
+        a_y -= self.frame_lateral_accel()
+        return a_x / float(self.action_scale[0]), self.lateral_sign * a_y / float(
+            self.action_scale[1]
+        )
+
+    def lateral_accel_of(self, action: np.ndarray) -> float:
+        """The lateral acceleration [m/s², ego frame, + to the left] that ``step(action)``
+        would ask for now, the action frame's share included."""
+        u_y = min(max(float(action[1]), -1.0), 1.0)
+        return u_y * self._scale_y + self.frame_lateral_accel()
 
     def _overlaps(self, state: VehicleState, near: Surroundings, snap: Snapshot) -> bool:
         reach = (self.params.length + CAR_LENGTH_M) / 2 + 1.0

@@ -1,6 +1,6 @@
 """The observation vector (SPEC §4, after the paper's Table 1) and its scaling.
 
-Layout (``OBS_SIZE`` = 54 floats, each scaled to about [-1, 1] and clipped to ±``CLIP``):
+Layout (``OBS_SIZE`` = 54 floats, each scaled to about [-1, 1] and clipped to ±``OBS_CLIP``):
 
 ==========  =====  ==============================================  ===================
 slice       count  item                                            scaling
@@ -38,7 +38,7 @@ RAY_RANGE_M = 200.0
 N_CARS = 10
 CAR_RANGE_M = 200.0
 OBS_SIZE = 4 + N_RAYS + 4 * N_CARS
-CLIP = 5.0
+OBS_CLIP = 5.0
 
 HEADING_SCALE = 0.1  # [rad]
 """Lane keeping lives on heading errors of a few hundredths of a radian (0.02 rad at
@@ -120,5 +120,5 @@ def build_observation(
         cars[:, 2] = side * near.xy[:, 1] / Y_SCALE
         cars[:, 3] = near.rel_speed / REL_SPEED_SCALE
         obs[4 + N_RAYS : 4 + N_RAYS + 4 * n] = cars.ravel()
-    np.clip(obs, -CLIP, CLIP, out=obs)
+    np.clip(obs, -OBS_CLIP, OBS_CLIP, out=obs)
     return obs

@@ -17,11 +17,15 @@ import numpy as np
 import pandas as pd
 import yaml
 
+from sumo_rl_drive import output_files
+from sumo_rl_drive.a3c.checkpoint import Checkpoint, load_policy
 from sumo_rl_drive.env.highway import HighwayCruiseEnv
+from sumo_rl_drive.env.settings import EgoDriver
 from sumo_rl_drive.errors import ConfigError
 from sumo_rl_drive.evaluation.metrics import METRIC_COLUMNS, episode_metrics
 from sumo_rl_drive.policies.guard import CutInGuard
 from sumo_rl_drive.policies.keep_lane import LaneKeepingDriver
+from sumo_rl_drive.policies.trained import policy_env
 from sumo_rl_drive.report.csv_log import CsvLog
 from sumo_rl_drive.scenario import load_scenario
 from sumo_rl_drive.sim.cars import centre_of
@@ -42,28 +46,26 @@ TRAJECTORY_COLUMNS = [
     "lane",
 ]
 
-Actor = Callable[[np.ndarray, HighwayCruiseEnv], np.ndarray]
+ActFn = Callable[[np.ndarray, HighwayCruiseEnv], np.ndarray]
+"""``act(obs, env) -> action``: a policy or baseline as evaluation drives it."""
 
 
-def make_actor(policy: str, checkpoint: str | None, seed: int) -> tuple[Actor, str]:
-    """A function (obs, env) -> action for one of :data:`POLICIES`, and the env's action
-    frame it acts in (a checkpoint's own; ``vehicle`` for the baselines)."""
+def make_actor(policy: str, checkpoint: str | None, seed: int) -> tuple[ActFn, Checkpoint | None]:
+    """A function (obs, env) -> action for one of :data:`POLICIES`, and the checkpoint it
+    acts from (``a3c``; its env settings build the env), else ``None``."""
     if policy == "a3c":
         if not checkpoint:
             raise ConfigError("--checkpoint: required with --policy a3c")
-        from sumo_rl_drive.a3c.checkpoint import load_policy
-
-        actor, meta = load_policy(checkpoint)
-        frame = str(meta["agent"]["action_frame"])
-        return (lambda obs, env: actor.act(obs, deterministic=True)), frame
+        actor, ckpt = load_policy(checkpoint)
+        return (lambda obs, env: actor.act(obs, deterministic=True)), ckpt
     if policy == "keep-lane":
         driver = LaneKeepingDriver(lane=0, desired_speed_kmh=110.0)
-        return (lambda obs, env: driver.act(env)), "vehicle"
+        return (lambda obs, env: driver.act(env)), None
     if policy == "random":
         rng = np.random.default_rng(seed)
-        return (lambda obs, env: rng.uniform(-1.0, 1.0, size=2).astype(np.float32)), "vehicle"
+        return (lambda obs, env: rng.uniform(-1.0, 1.0, size=2).astype(np.float32)), None
     if policy == "sumo":  # SUMO drives; the actions are ignored
-        return (lambda obs, env: np.zeros(2, dtype=np.float32)), "vehicle"
+        return (lambda obs, env: np.zeros(2, dtype=np.float32)), None
     raise ConfigError(f"--policy: {policy!r} unknown; allowed: {', '.join(POLICIES)}")
 
 
@@ -94,27 +96,19 @@ def evaluate(
                 f"--length-s: {length_s} must be in [{sc.episode.step_length_s}, 1e6] [s]"
             )
         sc = sc.model_copy(update={"episode": sc.episode.model_copy(update={"length_s": length_s})})
-    act, frame = make_actor(policy, checkpoint, seed)
+    act, ckpt = make_actor(policy, checkpoint, seed)
     cut_in_guard = CutInGuard() if guard else None
     label = f"{policy}+guard" if guard else policy
-    env = HighwayCruiseEnv(
-        sc, ego_driver="sumo" if policy == "sumo" else "policy", action_frame=frame
-    )
+    driver: EgoDriver = "sumo" if policy == "sumo" else "policy"
+    env = policy_env(ckpt, sc, driver) if ckpt else HighwayCruiseEnv(sc, ego_driver=driver)
     out_dir.mkdir(parents=True, exist_ok=True)
-    stale = (
-        "evaluation.csv",
-        "trajectory.csv",
-        "summary.csv",
-        "passing_track.png",
-        "overtake_frames.png",
-    )
-    for name in stale:
+    for name in output_files.EVALUATION_OUTPUTS:
         (out_dir / name).unlink(missing_ok=True)  # a new evaluation replaces the old one
     rows = []
     try:
         with (
-            CsvLog(out_dir / "evaluation.csv", EVALUATION_COLUMNS) as ev_log,
-            CsvLog(out_dir / "trajectory.csv", TRAJECTORY_COLUMNS) as traj_log,
+            CsvLog(out_dir / output_files.EVALUATION, EVALUATION_COLUMNS) as ev_log,
+            CsvLog(out_dir / output_files.TRAJECTORY, TRAJECTORY_COLUMNS) as traj_log,
         ):
             for k in range(episodes):
                 if policy == "random":  # episode k's actions depend only on seed + k
@@ -130,7 +124,7 @@ def evaluate(
         "policy": label,
         "guard_override_steps": cut_in_guard.overrides if cut_in_guard else None,
         "checkpoint": checkpoint,
-        "action_frame": frame,
+        "action_frame": env.action_frame,
         "scenario": str(Path(scenario_file).resolve()),
         "network": str(sc.network_path),
         "ring_length_m": env.geometry.length,
@@ -138,15 +132,15 @@ def evaluate(
         "episode_length_s": sc.episode.length_s,
         "seed": seed,
     }
-    (out_dir / "evaluation.yaml").write_text(
+    (out_dir / output_files.EVALUATION_META).write_text(
         yaml.safe_dump(meta, sort_keys=False), encoding="utf-8"
     )
     table = pd.DataFrame(rows, columns=EVALUATION_COLUMNS)
-    summarize(table).to_csv(out_dir / "summary.csv", index=False)
+    summarize(table).to_csv(out_dir / output_files.SUMMARY, index=False)
     return table
 
 
-def _guarded(act: Actor, guard: CutInGuard | None) -> Actor:
+def _guarded(act: ActFn, guard: CutInGuard | None) -> ActFn:
     """``act`` with its actions passed through ``guard`` (if any)."""
     if guard is None:
         return act
@@ -154,7 +148,7 @@ def _guarded(act: Actor, guard: CutInGuard | None) -> Actor:
 
 
 def _run_episode(
-    env: HighwayCruiseEnv, act: Actor, seed: int, episode: int, traj: CsvLog
+    env: HighwayCruiseEnv, act: ActFn, seed: int, episode: int, traj: CsvLog
 ) -> tuple[pd.DataFrame, pd.DataFrame]:
     obs, info = env.reset(seed=seed)
     ego_rows: list[dict[str, Any]] = []
@@ -246,6 +240,7 @@ def run_evaluation_cli(a: argparse.Namespace) -> int:
     """The ``evaluate`` command."""
     out = Path(a.out)
     evaluate(a.policy, a.scenario, a.episodes, a.seed, out, a.checkpoint, a.length_s, a.guard)
-    print(format_summary(pd.read_csv(out / "summary.csv")))
-    print(f"wrote {out / 'evaluation.csv'}, {out / 'summary.csv'}, {out / 'trajectory.csv'}")
+    print(format_summary(pd.read_csv(out / output_files.SUMMARY)))
+    written = (output_files.EVALUATION, output_files.SUMMARY, output_files.TRAJECTORY)
+    print(f"wrote {', '.join(str(out / name) for name in written)}")
     return 0

@@ -75,8 +75,7 @@ class CutInGuard:
         if self.anticipate_mps2 is None:
             return False
         v = env.ego.state.speed
-        a_y = env.lateral_sign * float(action[1]) * float(env.action_scale[1])
-        a_d = a_y + env.frame_lateral_accel() - v * v * env.geometry.curvature(s)  # off the road
+        a_d = env.lateral_accel_of(action) - v * v * env.geometry.curvature(s)  # off the road
         return toward * a_d >= self.anticipate_mps2
 
     def filter(self, action: np.ndarray, env: HighwayCruiseEnv) -> np.ndarray:
@@ -85,10 +84,8 @@ class CutInGuard:
         if lane is None:
             return action
         self.overrides += 1
-        a_x, a_y = self.keep[lane].accelerations(env)
-        a_y -= env.frame_lateral_accel()  # the env adds it back
-        u_x = min(float(action[0]), a_x / float(env.action_scale[0]))
-        u_y = env.lateral_sign * a_y / float(env.action_scale[1])
+        keep_x, u_y = env.action_for(*self.keep[lane].accelerations(env))
+        u_x = min(float(action[0]), keep_x)
         return np.clip(np.array([u_x, u_y]), -1.0, 1.0).astype(np.float32)
 
 

@@ -64,8 +64,5 @@ class LaneKeepingDriver:
         return a_x, a_y
 
     def act(self, env: HighwayCruiseEnv) -> np.ndarray:
-        """The action in [-1, 1]² (scaled by the scenario's action scales, ``a_y`` in the
-        env's driving-side frame)."""
-        a_x, a_y = self.accelerations(env)
-        action = np.array([a_x, env.lateral_sign * a_y]) / env.action_scale
-        return np.clip(action, -1.0, 1.0).astype(np.float32)
+        """The action in [-1, 1]² that asks the env for :meth:`accelerations`."""
+        return np.clip(env.action_for(*self.accelerations(env)), -1.0, 1.0).astype(np.float32)

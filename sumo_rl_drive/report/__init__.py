@@ -1,4 +1,4 @@
-"""Reports of a run: append-only CSVs with fixed columns, and PNG plots.
+"""Reports: append-only CSVs with fixed columns, and PNG plots of runs and evaluations.
 
 ``plot_training`` is imported on first use, so that processes which only write CSVs (the
 trainer's workers import this package indirectly) do not load matplotlib.
@@ -8,22 +8,9 @@ from __future__ import annotations
 
 from typing import Any
 
-from sumo_rl_drive.report.csv_log import (
-    EPISODE_COLUMNS,
-    PROGRESS_COLUMNS,
-    CsvLog,
-    TrainingReport,
-    repair_csv,
-)
+from sumo_rl_drive.report.csv_log import CsvLog, repair_csv
 
-__all__ = [
-    "EPISODE_COLUMNS",
-    "PROGRESS_COLUMNS",
-    "CsvLog",
-    "TrainingReport",
-    "plot_training",
-    "repair_csv",
-]
+__all__ = ["CsvLog", "plot_training", "repair_csv"]
 
 
 def __getattr__(name: str) -> Any:

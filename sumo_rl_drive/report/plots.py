@@ -18,10 +18,7 @@ from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 
 from sumo_rl_drive.atomic import atomic_open
-from sumo_rl_drive.report.csv_log import EPISODES_NAME, PROGRESS_NAME
-
-RETURN_PNG = "return.png"
-COLLISIONS_PNG = "collisions.png"
+from sumo_rl_drive.output_files import COLLISIONS_PNG, EPISODES, PROGRESS, RETURN_PNG
 
 
 def plot_training(run_dir: str | Path) -> list[Path]:
@@ -47,7 +44,7 @@ def _read(path: Path) -> pd.DataFrame:
 
 
 def _plot_returns(run: Path) -> Path:
-    df = _read(run / EPISODES_NAME)
+    df = _read(run / EPISODES)
     fig, ax = _figure()
     if {"global_step", "return"} <= set(df.columns) and len(df):
         df = df.sort_values("global_step")
@@ -63,7 +60,7 @@ def _plot_returns(run: Path) -> Path:
 
 
 def _plot_collisions(run: Path) -> Path:
-    df = _read(run / PROGRESS_NAME)
+    df = _read(run / PROGRESS)
     fig, ax = _figure()
     if {"global_step", "collisions_per_1000s"} <= set(df.columns) and len(df):
         ax.plot(df["global_step"], df["collisions_per_1000s"], marker=".", color="C3")

@@ -7,6 +7,7 @@ from pathlib import Path
 import pandas as pd
 import yaml
 
+from sumo_rl_drive import output_files
 from sumo_rl_drive.errors import ConfigError
 
 
@@ -15,8 +16,10 @@ def write_report(run_dir: Path) -> list[Path]:
     if not run_dir.is_dir():
         raise ConfigError(f"{run_dir}: no such folder")
     written: list[Path] = []
-    training = (run_dir / "progress.csv").exists() or (run_dir / "episodes.csv").exists()
-    evaluation = (run_dir / "trajectory.csv").exists()
+    training = (run_dir / output_files.PROGRESS).exists() or (
+        run_dir / output_files.EPISODES
+    ).exists()
+    evaluation = (run_dir / output_files.TRAJECTORY).exists()
     if training:
         from sumo_rl_drive.report.plots import plot_training
 
@@ -33,14 +36,14 @@ def write_report(run_dir: Path) -> list[Path]:
 def _evaluation_plots(run_dir: Path) -> list[Path]:
     from sumo_rl_drive.report.passing_track import frame_strip, plot_passing_track
 
-    traj = pd.read_csv(run_dir / "trajectory.csv")
+    traj = pd.read_csv(run_dir / output_files.TRAJECTORY)
     net_file, ring_length = _network_of(run_dir)
     out: list[Path] = []
-    track = plot_passing_track(traj, run_dir / "passing_track.png", ring_length)
+    track = plot_passing_track(traj, run_dir / output_files.PASSING_TRACK_PNG, ring_length)
     if track:
         out.append(track)
         if net_file is not None:
-            strip = frame_strip(traj, net_file, run_dir / "overtake_frames.png")
+            strip = frame_strip(traj, net_file, run_dir / output_files.OVERTAKE_FRAMES_PNG)
             if strip:
                 out.append(strip)
     else:
@@ -49,7 +52,7 @@ def _evaluation_plots(run_dir: Path) -> list[Path]:
 
 
 def _network_of(run_dir: Path) -> tuple[Path | None, float]:
-    meta = run_dir / "evaluation.yaml"
+    meta = run_dir / output_files.EVALUATION_META
     if meta.exists():
         info = yaml.safe_load(meta.read_text(encoding="utf-8"))
         return Path(info["network"]), float(info["ring_length_m"])

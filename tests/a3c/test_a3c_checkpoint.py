@@ -7,6 +7,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 import torch
+from helpers import ROUTES
 
 from sumo_rl_drive.a3c.checkpoint import (
     Progress,
@@ -17,8 +18,8 @@ from sumo_rl_drive.a3c.checkpoint import (
 )
 from sumo_rl_drive.a3c.config import AgentConfig
 from sumo_rl_drive.a3c.networks import build_models
+from sumo_rl_drive.a3c.shared_models import SharedModels
 from sumo_rl_drive.a3c.shared_rmsprop import SharedRMSprop
-from sumo_rl_drive.a3c.worker import SharedModels
 from sumo_rl_drive.errors import CheckpointError, TrainingError
 
 AGENT = AgentConfig(hidden_sizes=(16, 8))
@@ -131,9 +132,9 @@ def test_load_policy_acts_with_the_mean(tmp_path: Path) -> None:
     path = tmp_path / "checkpoint.pt"
     shared = _shared(0)
     _save(path, shared)
-    policy, meta = load_policy(path)
-    assert meta["global_step"] == 1234 and meta["obs_size"] == 3 and meta["action_size"] == 2
-    assert meta["agent"]["hidden_sizes"] == [16, 8]
+    policy, ckpt = load_policy(path)
+    assert ckpt.progress.global_step == 1234 and (ckpt.obs_size, ckpt.action_size) == (3, 2)
+    assert ckpt.agent.hidden_sizes == (16, 8)
     obs = np.array([0.2, -0.1, 0.5], dtype=np.float32)
     action = policy.act(obs)
     with torch.no_grad():
@@ -154,6 +155,9 @@ def test_evaluation_acts_in_the_checkpoints_action_frame(tmp_path: Path, frame: 
     path = tmp_path / "checkpoint.pt"
     agent = AGENT.model_copy(update={"action_frame": frame})
     save_checkpoint(path, _shared(0, agent), agent, 3, 2, PROGRESS, seed=9, worker_launches=())
-    act, used = make_actor("a3c", str(path), seed=0)
-    assert used == frame
+    act, ckpt = make_actor("a3c", str(path), seed=0)
+    assert ckpt is not None and ckpt.action_frame == frame
+    from sumo_rl_drive.policies.trained import policy_env
+
+    assert policy_env(ckpt, ROUTES / "highway.yaml").action_frame == frame
     assert act(np.zeros(3, np.float32), None).shape == (2,)  # type: ignore[arg-type]

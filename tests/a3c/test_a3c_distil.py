@@ -14,9 +14,9 @@ import yaml
 
 from sumo_rl_drive.a3c.checkpoint import load_policy, read_checkpoint
 from sumo_rl_drive.a3c.config import AgentConfig
-from sumo_rl_drive.distillation import DistilConfig, _fit, distil_guard
 from sumo_rl_drive.a3c.networks import build_models
 from sumo_rl_drive.cli import main
+from sumo_rl_drive.distillation import DistilConfig, _fit, distil_guard
 
 ROOT = Path(__file__).resolve().parents[2]
 SHIPPED = ROOT / "agents" / "highway-a3c.pt"

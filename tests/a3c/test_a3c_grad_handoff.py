@@ -10,14 +10,9 @@ from torch import nn
 
 from sumo_rl_drive.a3c.config import AgentConfig
 from sumo_rl_drive.a3c.networks import build_models
+from sumo_rl_drive.a3c.shared_models import SharedModels
 from sumo_rl_drive.a3c.shared_rmsprop import SharedRMSprop
-from sumo_rl_drive.a3c.worker import (
-    GradHandoff,
-    SharedModels,
-    a3c_update,
-    copy_grads_to_shared,
-    sync_local,
-)
+from sumo_rl_drive.a3c.update import GradHandoff, a3c_update, copy_grads_to_shared, sync_local
 
 AGENT = AgentConfig(
     hidden_sizes=(8,), entropy_beta=0.01, max_grad_norm=None, lr_actor=1e-2, lr_critic=1e-2

@@ -7,13 +7,13 @@ from pathlib import Path
 import numpy as np
 import pytest
 import torch
-from conftest import shared_models
+from helpers import shared_models
 
 from sumo_rl_drive.a3c.checkpoint import Progress, load_policy, save_checkpoint
 from sumo_rl_drive.a3c.config import AgentConfig
 from sumo_rl_drive.a3c.networks import build_models
-from sumo_rl_drive.a3c.obs_norm import CLIP, ObsNorm
-from sumo_rl_drive.a3c.worker import sync_local
+from sumo_rl_drive.a3c.obs_norm import NORM_CLIP_STD, ObsNorm
+from sumo_rl_drive.a3c.update import sync_local
 
 AGENT = AgentConfig(hidden_sizes=(8,), obs_normalization=True)
 
@@ -37,7 +37,10 @@ def test_normalises_clips_and_starts_as_identity() -> None:
     norm.update(torch.tensor([[0.0, 10.0], [2.0, 10.0]]))  # mean (1, 10), var (1, 0)
     out = norm(torch.tensor([[3.0, 10.0], [100.0, 9.0]]))
     assert out[0].tolist() == pytest.approx([2.0, 0.0], abs=1e-6)
-    assert out[1].tolist() == [CLIP, -CLIP]  # a never-varying feature off its value clips
+    assert out[1].tolist() == [
+        NORM_CLIP_STD,
+        -NORM_CLIP_STD,
+    ]  # a never-varying feature off its value clips
 
 
 def test_workers_pull_and_checkpoints_keep_the_statistics(tmp_path: Path) -> None:

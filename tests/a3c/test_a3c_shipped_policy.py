@@ -2,22 +2,21 @@
 
 from __future__ import annotations
 
-from pathlib import Path
-
 import numpy as np
 import pytest
+from helpers import ROOT
 
 from sumo_rl_drive.a3c.checkpoint import load_policy
 from sumo_rl_drive.env.observation import OBS_SIZE
+from sumo_rl_drive.policies.trained import policy_env
 
-ROOT = Path(__file__).resolve().parents[2]
 SHIPPED = ROOT / "agents" / "highway-a3c.pt"
 
 
 def test_shipped_policy_loads_and_acts_deterministically() -> None:
-    actor, meta = load_policy(SHIPPED)
-    assert meta["obs_size"] == OBS_SIZE and meta["action_size"] == 2
-    assert meta["global_step"] > 1_000_000
+    actor, ckpt = load_policy(SHIPPED)
+    assert (ckpt.obs_size, ckpt.action_size) == (OBS_SIZE, 2)
+    assert ckpt.progress.global_step > 1_000_000
     obs = np.zeros(OBS_SIZE, dtype=np.float32)
     a1, a2 = actor.act(obs), actor.act(obs)
     assert a1.shape == (2,) and np.all(np.abs(a1) <= 1.0)
@@ -32,10 +31,9 @@ def test_shipped_policy_drives_the_first_30_s_of_an_evaluation_episode(route: st
     100 km/h. Fails if the env's observation or action semantics drift from the ones the
     policy was trained with; on the right-hand ring (never trained on) it fails without
     the driving-side mirroring of observation and action."""
-    from sumo_rl_drive.env.highway import HighwayCruiseEnv
 
-    actor, meta = load_policy(SHIPPED)
-    env = HighwayCruiseEnv(ROOT / "routes" / route, action_frame=meta["agent"]["action_frame"])
+    actor, ckpt = load_policy(SHIPPED)
+    env = policy_env(ckpt, ROOT / "routes" / route)
     try:
         obs, _ = env.reset(seed=1000)
         speeds, lanes = [], []
@@ -55,12 +53,8 @@ def test_shipped_policy_waits_for_the_car_closing_at_the_risky_starts() -> None:
     """Seeds 2010, 2043, 2057, 2069 and 2094 (validation starts) put a 130 km/h car just
     behind in the passing lane; the A3C policy the shipped one was distilled from moves
     over in front of it and is hit within 3 s in all five."""
-    from sumo_rl_drive.env.highway import HighwayCruiseEnv
-
-    actor, meta = load_policy(SHIPPED)
-    env = HighwayCruiseEnv(
-        ROOT / "routes" / "highway.yaml", action_frame=meta["agent"]["action_frame"]
-    )
+    actor, ckpt = load_policy(SHIPPED)
+    env = policy_env(ckpt, ROOT / "routes" / "highway.yaml")
     try:
         for seed in (2010, 2043, 2057, 2069, 2094):
             obs, _ = env.reset(seed=seed)

@@ -1,111 +1,11 @@
-"""A small SUMO-free env with the real env's contract, for the learner's tests.
-
-Other test modules import ``ToyDriveEnv`` / ``make_toy_env`` from here (pytest puts this
-directory on ``sys.path``, and spawned workers inherit it), so the factory is picklable.
-"""
+"""The SUMO-free toy env of ``helpers`` keeps the real env's contract."""
 
 from __future__ import annotations
 
-import functools
-import math
-import os
-import time
-from typing import Any
-
-import gymnasium
 import numpy as np
 import pytest
 from gymnasium.utils.env_checker import check_env
-
-V_TARGET = 30.0  # [m/s]
-V_CRASH = 45.0  # [m/s]: "collision" above this speed
-Y_EDGE = 1.5  # [m]: "offroad" beyond this lateral offset
-DT = 0.1  # [s]
-
-
-class ToyDriveEnv(gymnasium.Env[np.ndarray, np.ndarray]):
-    """Drive at 30 m/s and keep the lane centre.
-
-    State: speed ``v`` [m/s] and lateral offset ``y`` [m]. Action ``(a_x, a_y)`` in [-1, 1]:
-    ``v += 2 a_x`` and ``y += 0.3 a_y`` per 0.1 s step. Reward
-    ``exp(-(v - 30)^2 / 50) * exp(-y^2 / 0.5)`` in [0, 1]. Terminates on "collision"
-    (v > 45) or "offroad" (|y| > 1.5); truncates after ``max_steps``.
-
-    Fault injection for the trainer tests: ``nan_after`` makes the reward NaN from that
-    many steps of this env instance on; ``die_after`` makes the process exit abruptly;
-    ``hang_on_close`` makes ``close()`` of an env that has stepped never return.
-    """
-
-    metadata: dict[str, Any] = {"render_modes": []}
-
-    def __init__(
-        self,
-        max_steps: int = 100,
-        nan_after: int | None = None,
-        die_after: int | None = None,
-        hang_on_close: bool = False,
-    ) -> None:
-        self.observation_space = gymnasium.spaces.Box(-5.0, 5.0, (3,), np.float32)
-        self.action_space = gymnasium.spaces.Box(-1.0, 1.0, (2,), np.float32)
-        self.max_steps = max_steps
-        self.nan_after = nan_after
-        self.die_after = die_after
-        self.hang_on_close = hang_on_close
-        self.total_steps = 0
-        self._v = V_TARGET
-        self._y = 0.0
-        self._t = 0
-
-    def _obs(self) -> np.ndarray:
-        obs = [(self._v - V_TARGET) / 10.0, self._y / Y_EDGE, self._t / self.max_steps]
-        return np.clip(np.array(obs, dtype=np.float32), -5.0, 5.0)
-
-    def reset(
-        self, *, seed: int | None = None, options: dict[str, Any] | None = None
-    ) -> tuple[np.ndarray, dict[str, Any]]:
-        super().reset(seed=seed)
-        self._v = float(self.np_random.uniform(20.0, 40.0))
-        self._y = float(self.np_random.uniform(-0.5, 0.5))
-        self._t = 0
-        return self._obs(), {}
-
-    def step(self, action: np.ndarray) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:
-        a = np.clip(np.asarray(action, dtype=np.float64), -1.0, 1.0)
-        self._v += 2.0 * a[0]
-        self._y += 0.3 * a[1]
-        self._t += 1
-        self.total_steps += 1
-        if self.die_after is not None and self.total_steps >= self.die_after:
-            os._exit(3)  # an env crash that takes the process down
-        collision = self._v > V_CRASH
-        offroad = abs(self._y) > Y_EDGE
-        reward = math.exp(-((self._v - V_TARGET) ** 2) / 50.0) * math.exp(-(self._y**2) / 0.5)
-        if collision or offroad:
-            reward = 0.0
-        if self.nan_after is not None and self.total_steps >= self.nan_after:
-            reward = float("nan")
-        info = {
-            "speed_kmh": self._v * 3.6,
-            "collision": collision,
-            "offroad": offroad,
-            "sim_time_s": self._t * DT,
-        }
-        truncated = self._t >= self.max_steps and not (collision or offroad)
-        return self._obs(), reward, collision or offroad, truncated, info
-
-    def close(self) -> None:
-        while self.hang_on_close and self.total_steps > 0:
-            time.sleep(1.0)
-
-
-def make_toy_env(seed: int, **kwargs: Any) -> ToyDriveEnv:
-    """``env_factory`` for the trainer (``seed`` is applied at the first ``reset``)."""
-    return ToyDriveEnv(**kwargs)
-
-
-def toy_factory(**kwargs: Any) -> functools.partial[ToyDriveEnv]:
-    """A picklable factory with options, e.g. ``toy_factory(nan_after=500)``."""
-    return functools.partial(make_toy_env, **kwargs)
+from helpers import DT, ToyDriveEnv
 
 
 def test_toy_env_passes_gymnasium_check() -> None:

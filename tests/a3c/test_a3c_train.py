@@ -10,15 +10,16 @@ from pathlib import Path
 import numpy as np
 import pytest
 import yaml
-from test_a3c_toyenv import make_toy_env, toy_factory
+from helpers import make_toy_env, toy_factory
 
 from sumo_rl_drive.a3c.bench import bench_learner
 from sumo_rl_drive.a3c.checkpoint import all_finite, load_policy, read_checkpoint
 from sumo_rl_drive.a3c.config import AgentConfig
+from sumo_rl_drive.a3c.episodes import EPISODE_COLUMNS
 from sumo_rl_drive.a3c.networks import build_models
+from sumo_rl_drive.a3c.run_stats import PROGRESS_COLUMNS
 from sumo_rl_drive.a3c.trainer import TrainConfig, TrainerStatus, train
 from sumo_rl_drive.errors import TrainingError
-from sumo_rl_drive.report.csv_log import EPISODE_COLUMNS, PROGRESS_COLUMNS
 from sumo_rl_drive.report.plots import plot_training
 
 pytestmark = pytest.mark.slow
@@ -81,8 +82,8 @@ def test_two_workers_write_reports_checkpoint_config_and_plots(tmp_path: Path) -
     assert summary.sim_time_s == pytest.approx(300.0)
     assert summary.steps_per_s > 0 and len(summary.worker_peak_rss_mb) == 2
     assert all(mb > 10 for mb in summary.worker_peak_rss_mb)
-    policy, meta = load_policy(tmp_path / "checkpoint.pt")
-    assert meta["global_step"] == 3000 and meta["episodes"] == len(episodes)
+    policy, ckpt = load_policy(tmp_path / "checkpoint.pt")
+    assert ckpt.progress.global_step == 3000 and ckpt.progress.episodes == len(episodes)
     assert policy.act(np.zeros(3, dtype=np.float32)).shape == (2,)
     config = yaml.safe_load((tmp_path / "config.yaml").read_text())
     assert config["scenario"] == {"name": "toy"} and config["train"]["seed"] == 1

@@ -8,14 +8,14 @@ from typing import Any
 import pytest
 import torch
 import yaml
-from test_a3c_toyenv import make_toy_env
+from helpers import make_toy_env
 
 from sumo_rl_drive.a3c.checkpoint import Progress, save_checkpoint
 from sumo_rl_drive.a3c.config import AgentConfig
 from sumo_rl_drive.a3c.networks import build_models
+from sumo_rl_drive.a3c.shared_models import SharedModels
 from sumo_rl_drive.a3c.shared_rmsprop import SharedRMSprop
 from sumo_rl_drive.a3c.trainer import TrainConfig, train
-from sumo_rl_drive.a3c.worker import SharedModels
 from sumo_rl_drive.errors import CheckpointError, ConfigError
 
 AGENT = AgentConfig(hidden_sizes=(8,))

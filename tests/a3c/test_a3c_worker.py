@@ -13,19 +13,18 @@ import numpy as np
 import pytest
 import torch
 import torch.multiprocessing as mp
-from conftest import shared_models
+from helpers import shared_models
 
 from sumo_rl_drive.a3c import worker as worker_mod
 from sumo_rl_drive.a3c.config import AgentConfig
+from sumo_rl_drive.a3c.episodes import REQUIRED_INFO_KEYS, EnvContractError, EpisodeRecord
+from sumo_rl_drive.a3c.messages import RolloutDone
 from sumo_rl_drive.a3c.networks import build_models
+from sumo_rl_drive.a3c.pool import WorkerPool
+from sumo_rl_drive.a3c.shared_models import SharedModels
 from sumo_rl_drive.a3c.shared_rmsprop import SharedRMSprop
+from sumo_rl_drive.a3c.update import UpdateStats
 from sumo_rl_drive.a3c.worker import (
-    EnvContractError,
-    EpisodeDone,
-    RolloutDone,
-    SharedModels,
-    UpdateStats,
-    WorkerPool,
     WorkerSpec,
     derive_seed,
     peak_rss_kb,
@@ -38,7 +37,7 @@ AGENT = AgentConfig(hidden_sizes=(8,), t_max=3)
 class FixedLengthEnv(gymnasium.Env[np.ndarray, np.ndarray]):
     """Episodes of 5 steps ending by termination ("collision") or by the time limit."""
 
-    def __init__(self, terminate: bool, info_keys: tuple[str, ...] = worker_mod.REQUIRED_INFO_KEYS):
+    def __init__(self, terminate: bool, info_keys: tuple[str, ...] = REQUIRED_INFO_KEYS):
         self.observation_space = gymnasium.spaces.Box(-10, 10, (3,), np.float32)
         self.action_space = gymnasium.spaces.Box(-1, 1, (2,), np.float32)
         self.terminate = terminate
@@ -128,7 +127,7 @@ def test_messages_describe_episodes_and_cover_the_budget(
     monkeypatch: pytest.MonkeyPatch,
 ) -> None:
     _, messages = _run(FixedLengthEnv(terminate=True), 12, monkeypatch)
-    episodes = [m for m in messages if isinstance(m, EpisodeDone)]
+    episodes = [m for m in messages if isinstance(m, EpisodeRecord)]
     rollouts = [m for m in messages if isinstance(m, RolloutDone)]
     assert sum(r.steps for r in rollouts) == 12  # the last rollout is cut by the budget
     assert sum(r.sim_time_s for r in rollouts) == pytest.approx(0.5 + 0.5 + 0.2)
@@ -137,13 +136,13 @@ def test_messages_describe_episodes_and_cover_the_budget(
         (10, 5, "collision", 1),
     ]
     first = episodes[0]
-    assert first.slot == 1 and first.ret == 5.0 and first.sim_time_s == pytest.approx(0.5)
+    assert first.worker == 1 and first.ret == 5.0 and first.sim_time_s == pytest.approx(0.5)
     assert first.mean_speed_kmh == pytest.approx(36.0 * 3)  # mean of 36, 72, ..., 180
 
 
 def test_time_limit_episode_end(monkeypatch: pytest.MonkeyPatch) -> None:
     _, messages = _run(FixedLengthEnv(terminate=False), 5, monkeypatch)
-    (episode,) = [m for m in messages if isinstance(m, EpisodeDone)]
+    (episode,) = [m for m in messages if isinstance(m, EpisodeRecord)]
     assert (episode.end, episode.collisions) == ("time_limit", 0)
 
 
@@ -224,7 +223,8 @@ def test_worker_merges_every_observation_it_acted_on_into_the_shared_statistics(
 def test_a_worker_on_changed_source_stops_the_run() -> None:
     """A worker whose package source differs from the trainer's fails fatally (the
     trainer then stops instead of replacing it) before it builds an env."""
-    from sumo_rl_drive.a3c.worker import SourceChangedError, WorkerFailed
+    from sumo_rl_drive.a3c.messages import WorkerFailed
+    from sumo_rl_drive.a3c.worker import SourceChangedError
     from sumo_rl_drive.provenance import source_digest
 
     def no_env(seed: int) -> Any:

@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 import pytest
-from conftest import ROUTES
+from helpers import ROUTES
 
 from sumo_rl_drive.bench import measure_env
 

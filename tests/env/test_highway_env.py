@@ -23,7 +23,7 @@ from typing import Any
 import gymnasium
 import numpy as np
 import pytest
-from conftest import LEFT_NET, ROOT
+from helpers import LEFT_NET, ROOT
 
 from sumo_rl_drive import ENV_ID
 from sumo_rl_drive.env.highway import HighwayCruiseEnv

@@ -169,8 +169,8 @@ def test_values_are_clipped(left_geometry):
         leader_gap_m=math.inf,
     )
     obs = build_observation(g, st, g.project(st.x, st.y), near)
-    assert np.all(np.abs(obs) <= ob.CLIP)
-    assert obs[0] == pytest.approx(ob.CLIP)  # (π - 0.01) / 0.1 clipped to 5
+    assert np.all(np.abs(obs) <= ob.OBS_CLIP)
+    assert obs[0] == pytest.approx(ob.OBS_CLIP)  # (π - 0.01) / 0.1 clipped to 5
     assert obs[14:18] == pytest.approx([1.0, 3.0, 5.0, 5.0])  # 40/7, 150/20 clipped to 5
     assert obs[18:22] == pytest.approx([1.0, -0.1, -5.0, -5.0])
 
@@ -178,7 +178,7 @@ def test_values_are_clipped(left_geometry):
 def test_observation_lies_in_the_env_space(left_geometry):
     import gymnasium
 
-    space = gymnasium.spaces.Box(-ob.CLIP, ob.CLIP, shape=(ob.OBS_SIZE,), dtype=np.float32)
+    space = gymnasium.spaces.Box(-ob.OBS_CLIP, ob.OBS_CLIP, shape=(ob.OBS_SIZE,), dtype=np.float32)
     g = left_geometry
     rng = np.random.default_rng(0)
     for _ in range(50):

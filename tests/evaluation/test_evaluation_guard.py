@@ -37,9 +37,8 @@ def situation(geometry: Any, ego_d: float, drift: float, *others: tuple[float, i
         ego=SimpleNamespace(state=ego),
         surroundings=surroundings(ego, EGO_LEN, lane, cars),
         params=SimpleNamespace(length=EGO_LEN),
-        lateral_sign=1.0,
-        action_scale=np.array([3.0, 6.0]),
-        frame_lateral_accel=lambda: 0.0,
+        action_for=lambda a_x, a_y: (a_x / 3.0, a_y / 6.0),  # left-hand, vehicle frame
+        lateral_accel_of=lambda action: float(np.clip(action[1], -1, 1)) * 6.0,
     )
 
 

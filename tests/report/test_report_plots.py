@@ -6,7 +6,8 @@ from pathlib import Path
 
 import pytest
 
-from sumo_rl_drive.report.csv_log import EPISODE_COLUMNS, PROGRESS_COLUMNS
+from sumo_rl_drive.a3c.episodes import EPISODE_COLUMNS
+from sumo_rl_drive.a3c.run_stats import PROGRESS_COLUMNS
 from sumo_rl_drive.report.plots import plot_training
 
 PNG_MAGIC = b"\x89PNG\r\n\x1a\n"

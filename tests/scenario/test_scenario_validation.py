@@ -14,7 +14,7 @@ from typing import Any
 
 import pytest
 import yaml
-from conftest import LEFT_NET, RIGHT_NET, ROOT, ROUTES
+from helpers import LEFT_NET, RIGHT_NET, ROOT, ROUTES
 
 from sumo_rl_drive.errors import ConfigError
 from sumo_rl_drive.scenario import LaneTraffic, Scenario, load_scenario, scenario_from_dict

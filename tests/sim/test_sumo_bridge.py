@@ -13,9 +13,9 @@ import numpy as np
 import pytest
 
 from sumo_rl_drive.errors import SimulationError
-from sumo_rl_drive.sim.routes import plan_traffic
 from sumo_rl_drive.scenario import scenario_from_dict
 from sumo_rl_drive.sim.bridge import EGO_ID, SumoBridge, heading_from_sumo, sumo_angle
+from sumo_rl_drive.sim.routes import plan_traffic
 
 pytestmark = pytest.mark.sumo
 

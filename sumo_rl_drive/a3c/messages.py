@@ -1,0 +1,34 @@
+"""What a worker process tells the trainer, through its own queue."""
+
+from __future__ import annotations
+
+from typing import NamedTuple
+
+from sumo_rl_drive.a3c.episodes import EpisodeRecord
+
+
+class RolloutDone(NamedTuple):
+    """A worker applied one update: ``steps`` env steps covering ``sim_time_s`` [s]."""
+
+    slot: int
+    steps: int
+    sim_time_s: float
+
+
+class WorkerExit(NamedTuple):
+    """A worker stopped normally; ``peak_rss_kb`` is its own peak RSS [KiB] (-1 unknown)."""
+
+    slot: int
+    peak_rss_kb: int
+
+
+class WorkerFailed(NamedTuple):
+    """A worker's env or update raised; ``fatal`` when a replacement would fail the same way."""
+
+    slot: int
+    error: str
+    fatal: bool
+
+
+Message = RolloutDone | EpisodeRecord | WorkerExit | WorkerFailed
+"""A finished rollout, a finished episode, a normal exit, or a failure."""

@@ -1,0 +1,146 @@
+"""One A3C update: the rollout's losses, their gradients, and the hand-off to the shared nets.
+
+The gradients are computed on the worker's local copies of the networks and then copied
+(never aliased, see :func:`copy_grads_to_shared`) into the shared networks, whose
+SharedRMSprop optimizers take the step. An update whose losses or gradients are not
+finite is skipped and its rollout saved for inspection.
+"""
+
+from __future__ import annotations
+
+import os
+import sys
+import tempfile
+from collections.abc import Callable, Sequence
+from typing import NamedTuple
+
+import torch
+from torch import nn
+
+from sumo_rl_drive.a3c.config import AgentConfig
+from sumo_rl_drive.a3c.networks import Actor, Critic, gaussian
+from sumo_rl_drive.a3c.returns import advantages, n_step_returns
+from sumo_rl_drive.a3c.shared_models import SharedModels
+
+GradHandoff = Callable[[nn.Module, nn.Module], None]
+
+
+def copy_grads_to_shared(local: nn.Module, shared: nn.Module) -> None:
+    """Set ``shared``'s gradients to copies of ``local``'s (``None`` where local has none).
+
+    Always copies, so the shared ``.grad`` never aliases a local tensor that
+    ``zero_grad(set_to_none=True)`` would later orphan (docs/design.md, "The A3C hand-off").
+    """
+    for lp, sp in zip(local.parameters(), shared.parameters(), strict=True):
+        if lp.grad is None:
+            sp.grad = None
+        elif sp.grad is None or sp.grad.shape != lp.grad.shape:
+            sp.grad = lp.grad.detach().clone()
+        else:
+            sp.grad.copy_(lp.grad)
+
+
+def sync_local(local: nn.Module, shared: nn.Module) -> None:
+    """Copy the shared weights into the local network."""
+    local.load_state_dict(shared.state_dict())
+
+
+def apply_gradients(
+    local: nn.Module,
+    shared: nn.Module,
+    optimizer: torch.optim.Optimizer,
+    max_grad_norm: float | None,
+    handoff: GradHandoff = copy_grads_to_shared,
+) -> None:
+    """Clip ``local``'s gradient norm, hand the gradients to ``shared``, step ``optimizer``."""
+    if max_grad_norm is not None:
+        nn.utils.clip_grad_norm_(local.parameters(), max_grad_norm)
+    handoff(local, shared)
+    optimizer.step()
+
+
+def _finite_update(policy_loss: torch.Tensor, value_loss: torch.Tensor, *models: nn.Module) -> bool:
+    """Whether the losses and every gradient are finite (else the update is skipped)."""
+    if not (torch.isfinite(policy_loss) and torch.isfinite(value_loss)):
+        return False
+    return all(
+        p.grad is None or bool(torch.isfinite(p.grad).all()) for m in models for p in m.parameters()
+    )
+
+
+def _dump_rollout(
+    obs: torch.Tensor,
+    actions: torch.Tensor,
+    rewards: Sequence[float],
+    bootstrap: float,
+    actor: nn.Module,
+    critic: nn.Module,
+) -> None:
+    """Save a rollout whose update was not finite, and say where on stderr."""
+    fd, path = tempfile.mkstemp(prefix="a3c-nonfinite-rollout-", suffix=".pt")
+    os.close(fd)
+    torch.save(
+        {
+            "obs": obs,
+            "actions": actions,
+            "rewards": list(rewards),
+            "bootstrap": bootstrap,
+            "actor": actor.state_dict(),
+            "critic": critic.state_dict(),
+        },
+        path,
+    )
+    print(
+        f"a3c: non-finite update skipped (pid {os.getpid()}); rollout saved to {path}",
+        file=sys.stderr,
+        flush=True,
+    )
+
+
+class UpdateStats(NamedTuple):
+    """Losses of one update (sums over the rollout's steps)."""
+
+    policy_loss: float
+    value_loss: float
+    entropy: float
+
+
+def a3c_update(
+    obs: torch.Tensor,
+    actions: torch.Tensor,
+    rewards: Sequence[float],
+    bootstrap: float,
+    actor: Actor,
+    critic: Critic,
+    shared: SharedModels,
+    agent: AgentConfig,
+    handoff: GradHandoff = copy_grads_to_shared,
+) -> UpdateStats:
+    """One A3C update from a rollout, applied to the shared networks.
+
+    Args:
+        obs: ``(T, obs_size)`` states ``s_0 .. s_{T-1}``.
+        actions: ``(T, action_size)`` sampled, UNclipped actions (the log-prob is theirs).
+        rewards: ``T`` rewards.
+        bootstrap: ``V(s_T)``, or 0 if ``s_T`` is terminal.
+    """
+    returns_np = n_step_returns(rewards, bootstrap, agent.gamma)
+    mean, var = actor(obs)
+    dist = gaussian(mean, var)
+    log_prob = dist.log_prob(actions).sum(-1)
+    entropy = dist.entropy().sum(-1)
+    values = critic(obs)
+    adv = torch.as_tensor(advantages(returns_np, values.detach().numpy()), dtype=torch.float32)
+    returns = torch.as_tensor(returns_np, dtype=torch.float32)
+    policy_loss = -(log_prob * adv).sum() - agent.entropy_beta * entropy.sum()
+    value_loss = agent.value_loss_coef * (returns - values).pow(2).sum()
+    actor.zero_grad()
+    critic.zero_grad()
+    policy_loss.backward()
+    value_loss.backward()
+    if not _finite_update(policy_loss, value_loss, actor, critic):
+        _dump_rollout(obs, actions, rewards, bootstrap, actor, critic)
+        return UpdateStats(float("nan"), float("nan"), float("nan"))
+    apply_gradients(actor, shared.actor, shared.actor_opt, agent.max_grad_norm, handoff)
+    apply_gradients(critic, shared.critic, shared.critic_opt, agent.max_grad_norm, handoff)
+    return UpdateStats(policy_loss.item(), value_loss.item(), entropy.detach().mean().item())

@@ -14,9 +14,9 @@ import re
 from pathlib import Path
 from typing import Any, Literal
 
-import yaml
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
 
+from sumo_rl_drive.config_files import allowed_keys, describe_validation_error, read_yaml_mapping
 from sumo_rl_drive.errors import ConfigError
 from sumo_rl_drive.reward import RewardSpec, load_reward
 from sumo_rl_drive.sim.cars import CAR_LENGTH_M, CAR_MIN_GAP_M, CAR_TAU_S
@@ -183,36 +183,21 @@ class Scenario(_Model):
 def load_scenario(path: str | Path) -> Scenario:
     """Load and validate a scenario file; :class:`ConfigError` on any problem."""
     path = Path(path)
-    try:
-        raw = yaml.safe_load(path.read_text(encoding="utf-8"))
-    except FileNotFoundError:
-        raise ConfigError(f"{path}: scenario file not found") from None
-    except yaml.YAMLError as e:
-        raise ConfigError(f"{path}: not valid YAML ({str(e).splitlines()[0]})") from None
-    if not isinstance(raw, dict):
-        raise ConfigError(f"{path}: expected a mapping of fields at the top level")
-    return scenario_from_dict(raw, source=path)
+    return scenario_from_dict(read_yaml_mapping(path, "scenario"), source=path)
 
 
 def scenario_from_dict(raw: dict[str, Any], source: Path | None = None) -> Scenario:
     """Validate a scenario given as a dict (as parsed from YAML)."""
     where = str(source) if source else "scenario"
     if "source" in raw:  # set by the loader, not a scenario field
-        allowed = ", ".join(_allowed_keys(()))
+        allowed = ", ".join(allowed_keys(Scenario, ()))
         raise ConfigError(f"{where}: source: unknown field; allowed: {allowed}")
     try:
         sc = Scenario.model_validate({**raw, "source": source})
     except ValidationError as e:
-        err = e.errors()[0]
-        loc = [p for p in err["loc"] if not str(p).startswith("function-")]
-        union = next((i for i, p in enumerate(loc) if _is_union_tag(p)), None)
-        if union is not None:  # pydantic reports each alternative apart: say what all allow
-            field = ".".join(str(p) for p in loc[:union])
-            allowed = _UNION_ALLOWED.get(str(loc[union - 1]), "one of the documented forms")
-            got = _input(e, loc[:union])
-            raise ConfigError(f"{where}: {field}: expected {allowed} (got {got!r})") from None
-        field = ".".join(str(p) for p in loc)
-        raise ConfigError(f"{where}: {field or 'scenario'}: {_message(err, tuple(loc))}") from None
+        raise ConfigError(
+            f"{where}: {describe_validation_error(e, Scenario, _UNION_ALLOWED)}"
+        ) from None
     if not sc.network_path.is_file():
         raise ConfigError(
             f"{where}: network.file: {sc.network_path} does not exist "
@@ -246,46 +231,6 @@ _UNION_ALLOWED = {
     "position_m": "a number >= 0 [m] (ring coordinate) or 'random'",
     "reward": "a preset name or an inline spec mapping {name, gamma, terms}",
 }
-
-
-def _is_union_tag(p: Any) -> bool:
-    """Whether a pydantic error location part names a union alternative, not a field."""
-    return isinstance(p, str) and (p in ("float", "int", "str", "bool") or "[" in p)
-
-
-def _input(e: ValidationError, field_loc: list[Any]) -> Any:
-    """The raw input of the union field at ``field_loc`` (not one of its items)."""
-    for err in e.errors():
-        if len(err["loc"]) == len(field_loc) + 1:  # the field plus an alternative's tag
-            return err.get("input")
-    return e.errors()[0].get("input")
-
-
-def _allowed_keys(parent: tuple[Any, ...]) -> list[str]:
-    """Field names of the model at ``parent`` (a location of nested fields)."""
-    model: type[BaseModel] = Scenario
-    for p in parent:
-        info = model.model_fields.get(str(p))
-        ann = info.annotation if info else None
-        if not (isinstance(ann, type) and issubclass(ann, BaseModel)):
-            return []
-        model = ann
-    return [k for k in model.model_fields if k != "source"]
-
-
-def _message(err: Any, loc: tuple[Any, ...] = ()) -> str:
-    kind, msg = err["type"], err["msg"]
-    if kind == "extra_forbidden":
-        allowed = _allowed_keys(loc[:-1])
-        return f"unknown field; allowed: {', '.join(allowed)}" if allowed else "unknown field"
-    if kind == "missing":
-        return "missing field"
-    if kind == "value_error":
-        return msg.removeprefix("Value error, ")
-    if kind in ("model_type", "model_attributes_type", "dict_type"):
-        return f"expected a mapping of fields (got {err.get('input')!r})"
-    inp = err.get("input")
-    return f"{msg} (got {inp!r})" if not isinstance(inp, dict) else msg
 
 
 def draw_density(lane: LaneTraffic, rng: Any) -> float:

@@ -5,7 +5,6 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Any
 
-import yaml
 from pydantic import (
     BaseModel,
     ConfigDict,
@@ -16,6 +15,7 @@ from pydantic import (
     model_validator,
 )
 
+from sumo_rl_drive.config_files import describe_validation_error, read_yaml_mapping
 from sumo_rl_drive.env.settings import ActionFrame
 from sumo_rl_drive.errors import ConfigError
 
@@ -145,18 +145,7 @@ def load_agent(path: str | Path) -> AgentConfig:
         ConfigError: one line naming the file, the offending field and what is allowed.
     """
     path = Path(path)
-    try:
-        raw: Any = yaml.safe_load(path.read_text(encoding="utf-8"))
-    except OSError as exc:
-        raise ConfigError(f"{path}: cannot read agent file ({exc.strerror})") from exc
-    except yaml.YAMLError as exc:
-        first = str(exc).splitlines()[0] if str(exc) else "invalid YAML"
-        raise ConfigError(f"{path}: not valid YAML ({first})") from exc
-    if raw is None:
-        raw = {}
-    if not isinstance(raw, dict):
-        raise ConfigError(f"{path}: expected a mapping of agent fields, got {type(raw).__name__}")
-    return agent_from_dict(raw, source=str(path))
+    return agent_from_dict(read_yaml_mapping(path, "agent", empty_ok=True), source=str(path))
 
 
 def agent_from_dict(raw: dict[str, Any], source: str = "<agent>") -> AgentConfig:
@@ -164,17 +153,4 @@ def agent_from_dict(raw: dict[str, Any], source: str = "<agent>") -> AgentConfig
     try:
         return AgentConfig.model_validate(raw)
     except ValidationError as exc:
-        raise ConfigError(f"{source}: {_describe(exc)}") from exc
-
-
-def _describe(exc: ValidationError) -> str:
-    """One line for the first validation error: field, problem, what is allowed."""
-    err = exc.errors()[0]
-    field = ".".join(str(part) for part in err["loc"]) or "<root>"
-    if err["type"] == "extra_forbidden":
-        allowed = ", ".join(AgentConfig.model_fields)
-        return f"unknown field '{field}' (allowed: {allowed})"
-    more = f" (+{exc.error_count() - 1} more)" if exc.error_count() > 1 else ""
-    if not err["loc"]:  # a check across fields: its message names them, the input is all
-        return f"{err['msg'].removeprefix('Value error, ')}{more}"
-    return f"field '{field}': {err['msg']}, got {err.get('input')!r}{more}"
+        raise ConfigError(f"{source}: {describe_validation_error(exc, AgentConfig)}") from exc

@@ -70,7 +70,7 @@ def test_bad_field_names_file_field_and_what_is_allowed(
     message = str(info.value)
     assert "\n" not in message
     assert str(path) in message
-    assert f"'{field}'" in message
+    assert f"{path}: {field}: " in message  # the same form as a scenario file's errors
     assert allowed in message
 
 
@@ -91,5 +91,17 @@ def test_not_a_mapping_or_not_yaml(tmp_path: Path, text: str) -> None:
 
 
 def test_missing_file(tmp_path: Path) -> None:
-    with pytest.raises(ConfigError, match="cannot read"):
+    with pytest.raises(ConfigError, match="agent file not found"):
         load_agent(tmp_path / "nope.yaml")
+
+
+@pytest.mark.parametrize("kind", ["directory", "latin-1"])
+def test_an_unreadable_file_is_one_line(tmp_path: Path, kind: str) -> None:
+    path = tmp_path / "agent.yaml"
+    if kind == "directory":
+        path.mkdir()
+    else:
+        path.write_bytes("gamma: 0.9 # café\n".encode("latin-1"))
+    with pytest.raises(ConfigError, match=r"agent.yaml: cannot read agent file \(") as info:
+        load_agent(path)
+    assert "\n" not in str(info.value)

@@ -18,6 +18,11 @@ DEFAULT_AGENT = "agents/a3c-paper.yaml"
 DISTIL_SCENARIOS = tuple(
     f"routes/highway-{name}.yaml" for name in ("curriculum", "sparse", "righthand", "dense")
 )
+RESULT_SCENARIOS = tuple(
+    f"routes/{name}.yaml"
+    for name in ("highway", "highway-sparse", "highway-dense", "highway-righthand")
+)  # the evaluation table's (as evaluation/results.py's)
+RESULT_POLICIES = ("a3c", "a3c+guard", "sumo", "keep-lane", "random")
 
 
 def _network_build(a: argparse.Namespace) -> int:
@@ -125,6 +130,35 @@ def _evaluate(a: argparse.Namespace) -> int:
     return run_evaluation_cli(a)
 
 
+def _results_run(a: argparse.Namespace) -> int:
+    from sumo_rl_drive.evaluation.results import results_table, run_results
+
+    out = Path(a.out)
+
+    def done(scenario: str, policy: str, folder: Path) -> None:
+        print(f"{scenario} {policy}: wrote {folder}", file=sys.stderr, flush=True)
+
+    run_results(
+        out,
+        a.checkpoint,
+        scenarios=a.scenario or list(RESULT_SCENARIOS),
+        policies=a.policy or list(RESULT_POLICIES),
+        episodes=a.episodes,
+        seed=a.seed,
+        length_s=a.length_s,
+        done=done,
+    )
+    print(results_table(out))
+    return 0
+
+
+def _results_table(a: argparse.Namespace) -> int:
+    from sumo_rl_drive.evaluation.results import results_table
+
+    print(results_table(Path(a.dir)))
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The whole command line."""
     p = argparse.ArgumentParser(prog="sumo-rl-drive", description=__doc__.splitlines()[0])
@@ -225,6 +259,61 @@ def build_parser() -> argparse.ArgumentParser:
     )
     ev.add_argument("--out", required=True)
     ev.set_defaults(func=_evaluate)
+
+    res = sub.add_parser(
+        "results", help="the evaluation table: every policy on every scenario"
+    ).add_subparsers(dest="action", required=True)
+    rr = res.add_parser(
+        "run",
+        help="evaluate the policies on the scenarios into DIR/SCENARIO/POLICY/, print the table",
+    )
+    rr.add_argument(
+        "--checkpoint",
+        required=True,
+        metavar="F",
+        help="checkpoint file the a3c and a3c+guard policies act from (required)",
+    )
+    rr.add_argument(
+        "--out",
+        required=True,
+        metavar="DIR",
+        help="output folder (required): one evaluation folder per scenario file stem and "
+        "policy, + written as -, e.g. DIR/highway/a3c-guard/",
+    )
+    rr.add_argument(
+        "--scenario",
+        action="append",
+        metavar="F",
+        help=f"scenario file, repeat for several (default: {' '.join(RESULT_SCENARIOS)})",
+    )
+    rr.add_argument(
+        "--policy",
+        action="append",
+        choices=RESULT_POLICIES,
+        metavar="P",
+        help=f"policy to evaluate, one of {' '.join(RESULT_POLICIES)}; repeat for several "
+        "(default: all five)",
+    )
+    rr.add_argument(
+        "--episodes", type=int, default=10, metavar="K", help="episodes per evaluation (default 10)"
+    )
+    rr.add_argument(
+        "--seed",
+        type=int,
+        default=1000,
+        metavar="S",
+        help="seed of episode 0, episode k uses S + k (default 1000)",
+    )
+    rr.add_argument(
+        "--length-s",
+        type=float,
+        metavar="S",
+        help="episode length [s] (default: each scenario's)",
+    )
+    rr.set_defaults(func=_results_run)
+    rt = res.add_parser("table", help="print the evaluation table of a results run's folder")
+    rt.add_argument("dir", metavar="DIR", help="the folder of `results run --out DIR`")
+    rt.set_defaults(func=_results_table)
     return p
 
 

@@ -138,7 +138,7 @@ class _Session:
             config.max_worker_restarts,
             config.join_timeout_s,
         )
-        self.report = RunStatistics(
+        self.stats = RunStatistics(
             config.out_dir,
             config.agent.report_every,
             global_step=start.global_step,
@@ -185,7 +185,7 @@ class _Session:
                 time.sleep(_POLL_S)
             gstep = self._global_step()
             self._check_finite(gstep)
-            self.report.final_report(gstep)
+            self.stats.final_report(gstep)
             # also when the periodic checkpoint already took this step: rollouts that ended
             # just before the budget may have been reported after it
             if self._counts(gstep) != self.last_saved or not self.ckpt_path.exists():
@@ -198,7 +198,7 @@ class _Session:
             raise
         finally:
             self.pool.shutdown(timeout_s=cfg.join_timeout_s)
-            self.report.close()
+            self.stats.close()
             bar.close()
         return self._summary(gstep)
 
@@ -216,8 +216,8 @@ class _Session:
             self.last_finite_check = now
         # the row at the budget waits for final_report: the workers' last rollouts may
         # still be on their way when the step counter reaches it
-        if self.report.maybe_report(min(gstep, cfg.steps - 1)) and self.report.last_row is not None:
-            row = self.report.last_row
+        if self.stats.maybe_report(min(gstep, cfg.steps - 1)) and self.stats.last_row is not None:
+            row = self.stats.last_row
             bar.set_postfix(ret=row.mean_return, col_1000s=row.collisions_per_1000s, refresh=False)
         if gstep >= self.next_ckpt:
             self._save(gstep)
@@ -232,9 +232,9 @@ class _Session:
 
     def _handle(self, msg: Message) -> None:
         if isinstance(msg, EpisodeRecord):
-            self.report.episode(msg)
+            self.stats.episode(msg)
         elif isinstance(msg, RolloutDone):
-            self.report.add_sim_time(msg.sim_time_s)
+            self.stats.add_sim_time(msg.sim_time_s)
         elif isinstance(msg, WorkerExit) and msg.peak_rss_kb >= 0:
             self.peak_rss_kb.append(msg.peak_rss_kb)
 
@@ -265,7 +265,7 @@ class _Session:
 
     def _counts(self, gstep: int) -> tuple[int, int, int, float]:
         """What a checkpoint at ``gstep`` records, wall time aside."""
-        r = self.report
+        r = self.stats
         return gstep, r.episodes, r.collisions, r.sim_time_s
 
     def _save(self, gstep: int) -> None:
@@ -296,7 +296,7 @@ class _Session:
     def _summary(self, gstep: int) -> TrainSummary:
         session_steps = gstep - self.start.global_step
         span = self.last_step_t - self.first_step_t if self.first_step_t else 0.0
-        r = self.report
+        r = self.stats
         summary = TrainSummary(
             out_dir=self.config.out_dir,
             checkpoint=self.ckpt_path,

@@ -1,0 +1,140 @@
+"""``sumo-rl-drive results``: the README's evaluation table, run and printed.
+
+:func:`run_results` evaluates each policy of :data:`RESULT_POLICIES` on each scenario
+file into ``OUT/<scenario file stem>/<policy, + as ->/`` (``OUT/highway/a3c-guard/``);
+:func:`results_table` turns such a folder into the markdown table. A row is named by its
+policy, and by its folder too when that is not the policy's name (``a3c-rl-only/``
+holding an evaluation of another checkpoint: ``a3c (a3c-rl-only)``), so evaluations added
+by hand beside the run's own show up as their own rows.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Sequence
+from pathlib import Path
+
+import pandas as pd
+
+from sumo_rl_drive import output_files
+from sumo_rl_drive.errors import ConfigError
+from sumo_rl_drive.evaluation.evaluate import evaluate
+from sumo_rl_drive.scenario import load_scenario
+
+RESULT_SCENARIOS = tuple(
+    f"routes/{name}.yaml"
+    for name in ("highway", "highway-sparse", "highway-dense", "highway-righthand")
+)
+"""The evaluation scenarios (relative to the current directory, as the CLI's defaults)."""
+
+RESULT_POLICIES = ("a3c", "a3c+guard", "sumo", "keep-lane", "random")
+"""The table's policies, in run order: the checkpoint alone and behind the cut-in guard,
+and the three baselines."""
+
+GUARD_SUFFIX = "+guard"
+
+COLUMNS = [
+    ("return", "return", 0),
+    ("collisions_per_1000s", "coll./1000 s", 2),
+    ("offroad", "off-road", 1),
+    ("sim_time_s", "episode s", 1),
+    ("mean_speed_kmh", "km/h", 1),
+    ("traveling_lane_share", "trav. lane", 2),
+    ("lane_changes", "lane ch.", 1),
+    ("overtakes", "overtakes", 1),
+    ("lane_change_gap_m", "gap at change m", 1),
+    ("mean_abs_jerk", "jerk m/s³", 2),
+]
+"""The table's columns: summary metric, header, digits of ``mean ± std``."""
+
+SUMMARY_GLOB = f"*/*/{output_files.SUMMARY}"
+
+
+def policy_folder(policy: str) -> str:
+    """The folder name of a policy's evaluation: ``a3c+guard`` -> ``a3c-guard``."""
+    return policy.replace("+", "-")
+
+
+def run_results(
+    out: Path,
+    checkpoint: str | None,
+    scenarios: Sequence[str | Path] = RESULT_SCENARIOS,
+    policies: Sequence[str] = RESULT_POLICIES,
+    episodes: int = 10,
+    seed: int = 1000,
+    length_s: float | None = None,
+    done: Callable[[str, str, Path], None] | None = None,
+) -> list[Path]:
+    """Evaluate each of ``policies`` on each scenario file; returns the folders written.
+
+    Runs scenario by scenario, the policies in :data:`RESULT_POLICIES` order (each one once,
+    however often given), every evaluation with ``episodes`` episodes from ``seed`` into
+    ``out/<scenario stem>/<policy folder>/``. The ``a3c`` policies act from
+    ``checkpoint``. ``length_s`` replaces the scenarios' episode length. ``done(scenario,
+    policy, folder)`` is called after each evaluation. Every scenario file is loaded
+    before the first evaluation starts, so a bad one stops the run before anything is
+    written.
+    """
+    unknown = [p for p in policies if p not in RESULT_POLICIES]
+    if unknown:
+        raise ConfigError(
+            f"--policy: {unknown[0]!r} unknown; allowed: {', '.join(RESULT_POLICIES)}"
+        )
+    chosen = [p for p in RESULT_POLICIES if p in policies]
+    if not chosen:
+        raise ConfigError("--policy: no policy to evaluate")
+    if not scenarios:
+        raise ConfigError("--scenario: no scenario to evaluate")
+    if not checkpoint and any(p.startswith("a3c") for p in chosen):
+        raise ConfigError("--checkpoint: required with the a3c policies")
+    names: dict[str, str | Path] = {}
+    for file in scenarios:
+        name = Path(file).stem
+        if name in names:
+            raise ConfigError(
+                f"--scenario: {names[name]} and {file} would both be evaluated into {name}/"
+            )
+        names[name] = file
+        load_scenario(file)
+    folders = []
+    for name, file in names.items():
+        for label in chosen:
+            policy = label.removesuffix(GUARD_SUFFIX)
+            folder = out / name / policy_folder(label)
+            evaluate(
+                policy,
+                file,
+                episodes,
+                seed,
+                folder,
+                checkpoint=checkpoint if policy == "a3c" else None,
+                length_s=length_s,
+                guard=label.endswith(GUARD_SUFFIX),
+            )
+            folders.append(folder)
+            if done is not None:
+                done(name, label, folder)
+    return folders
+
+
+def results_table(root: Path) -> str:
+    """The markdown table of every ``root/<scenario>/<folder>/summary.csv`` (no final
+    newline): one row per summary, sorted by scenario and folder, ``mean ± std`` per
+    column (``–`` where the metric never occurred, e.g. no lane change)."""
+    summaries = sorted(root.glob(SUMMARY_GLOB))
+    if not summaries:
+        raise ConfigError(f"{root}: no evaluation summaries ({SUMMARY_GLOB})")
+    lines = [
+        "| scenario | policy | " + " | ".join(c[1] for c in COLUMNS) + " |",
+        "|" + "---|" * (len(COLUMNS) + 2),
+    ]
+    for summary in summaries:
+        row = pd.read_csv(summary).iloc[0]
+        cells = []
+        for col, _, digits in COLUMNS:
+            mean, std = row[f"{col}_mean"], row[f"{col}_std"]
+            cells.append("–" if pd.isna(mean) else f"{mean:.{digits}f} ± {std:.{digits}f}")
+        label, folder = str(row["policy"]), summary.parent.name
+        if folder != policy_folder(label):  # e.g. another checkpoint's a3c evaluation
+            label = f"{label} ({folder})"
+        lines.append(f"| {summary.parent.parent.name} | {label} | " + " | ".join(cells) + " |")
+    return "\n".join(lines)

@@ -1,4 +1,4 @@
-"""``sumo_rl_drive/HighwayCruise-v0``: highway cruising on a SUMO ring (SPEC §2-4).
+"""``sumo_rl_drive/HighwayCruise-v0``: highway cruising on a SUMO ring (docs/design.md, One step).
 
 One ``step`` is one co-simulation step: the action ``(a_x, a_y) ∈ [-1, 1]²`` is scaled
 to a local-frame acceleration [m/s²] (``a_y`` mirrored in right-hand traffic, like the

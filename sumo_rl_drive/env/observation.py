@@ -1,4 +1,4 @@
-"""The observation vector (SPEC §4, after the paper's Table 1) and its scaling.
+"""The observation vector (docs/design.md, Observation; after the paper's Table 1) and its scaling.
 
 Layout (``OBS_SIZE`` = 54 floats, each scaled to about [-1, 1] and clipped to ±``OBS_CLIP``):
 

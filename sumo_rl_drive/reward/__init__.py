@@ -1,4 +1,4 @@
-"""The process-oriented reward scheme (SPEC §5, paper §3) as a declarative library.
+"""The process-oriented reward scheme (paper §3; docs/design.md, Reward) as a declarative library.
 
 A reward is a :class:`RewardSpec`: terms of (evaluation item, evaluation function,
 parameters), loaded from a preset name or an inline mapping by :func:`load_reward` and

@@ -1,11 +1,11 @@
-"""The six evaluation functions of the process-oriented reward (SPEC §5, paper §3).
+"""The six evaluation functions of the process-oriented reward (paper §3).
 
 Each maps an evaluation item ``f`` to a value in [0, 1]. All accept a float or an
 ``np.ndarray`` and return the same shape (float in, float out). Infinite ``f`` is handled
 without NaN: a Gaussian piece far from its centre gives 0 (``target(inf) == 0``), a flat
 piece gives 1 (``lower_threshold(inf) == 1``). NaN in gives NaN out.
 
-Piece boundaries follow SPEC §5 exactly: the left piece is taken for ``f < o`` (or
+Piece boundaries follow paper §3 exactly: the left piece is taken for ``f < o`` (or
 ``f < τ``), the right one for ``f ≥ o``. The functions are continuous everywhere except
 ``two_targets`` at the midpoint ``(o1 + o2) / 2``, where it jumps by
 ``(k1 - 1)·exp(-((o2 - o1)/2)²/α)`` when ``α2 == α3`` (tiny for the paper's parameters).
@@ -360,7 +360,7 @@ def two_targets(
     k1: float,
     k2: float,
 ) -> float | np.ndarray:
-    """Two targets ``o1 < o2`` (SPEC §5, item 6); ``alphas`` = (α1, α2, α3, α4).
+    """Two targets ``o1 < o2`` (paper §3, function (vi)); ``alphas`` = (α1, α2, α3, α4).
 
     1 at ``o1``, ``k1`` at ``o2``, dipping towards the floor ``k2`` between them;
     requires ``0 ≤ k2 ≤ k1 ≤ 1``.

@@ -1,4 +1,4 @@
-"""Named reward presets of the paper (SPEC §5), in the inline scenario-file shape.
+"""Named reward presets of the paper (paper §4.2), in the inline scenario-file shape.
 
 Each preset is exactly what a scenario file may hold under ``reward:``, so a user can copy
 one and edit it. Items: ``speed_kmh`` [km/h], ``lane_offset`` p [1], ``accel_x`` and

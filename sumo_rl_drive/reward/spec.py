@@ -2,7 +2,7 @@
 
 ``r_tmp = Π_k e_k(f_k)``; the reward is ``r_tmp`` on ordinary steps and
 ``r_tmp / (1 - γ)`` when the step ends in a terminal state (truncation is not
-termination). See SPEC §5 and the paper §3.
+termination). See docs/design.md, Reward, and the paper §3.
 """
 
 from __future__ import annotations

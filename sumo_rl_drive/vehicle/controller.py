@@ -1,4 +1,4 @@
-"""Tracking controller and the ego vehicle (controller + model), SPEC section 3 steps 2-4.
+"""Tracking controller and the ego vehicle (controller + model), docs/design.md, One step.
 
 The policy asks for an acceleration ``(a_x, a_y)`` [m/s²] in the ego's local frame
 (x forward, y left, origin at the CG). :class:`TrackingController` turns it into an
@@ -32,7 +32,7 @@ class ControllerParams:
     """
 
     lookahead: float = 0.1
-    """Horizon T of the target point [s] (SPEC: 0.1 s)."""
+    """Horizon T of the target point [s] (paper §4.1: 0.1 s)."""
     kp: float = 2.0
     """Proportional gain on the speed error [1/s]."""
     ki: float = 0.2
@@ -67,7 +67,7 @@ class TrackingController:
     ``(accel_cmd [m/s²], steer_cmd [rad])``.
 
     Steering (lateral). The target point is where uniformly accelerated motion from the
-    CG leads after T = ``lookahead`` (SPEC section 3, local frame at the CG)::
+    CG leads after T = ``lookahead`` (paper §4.1, local frame at the CG)::
 
         x* = v_x·T + a_x·T²/2,    y* = v_y·T + a_y·T²/2
 

@@ -1,4 +1,7 @@
-"""The gradient applied to the shared networks is the one the worker computed (SPEC 9)."""
+"""The gradient applied to the shared networks is the one the worker computed.
+
+See docs/design.md, The A3C hand-off.
+"""
 
 from __future__ import annotations
 

@@ -1,4 +1,4 @@
-"""Evaluation functions against hand-computed values (SPEC §5)."""
+"""Evaluation functions against hand-computed values (paper §3)."""
 
 from __future__ import annotations
 

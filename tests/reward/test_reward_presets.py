@@ -1,4 +1,4 @@
-"""The paper's presets against SPEC §5, evaluated by hand."""
+"""The paper's presets against paper §4.2, evaluated by hand."""
 
 from __future__ import annotations
 

@@ -23,7 +23,7 @@ import pandas as pd
 import torch
 
 from sumo_rl_drive import output_files
-from sumo_rl_drive.a3c.checkpoint import Checkpoint, read_checkpoint
+from sumo_rl_drive.a3c.checkpoint import Checkpoint, read_checkpoint, seal
 from sumo_rl_drive.a3c.networks import Actor, build_models
 from sumo_rl_drive.atomic import atomic_open, atomic_write_text
 from sumo_rl_drive.env.highway import HighwayCruiseEnv
@@ -115,6 +115,7 @@ def distil_guard(
         "rounds": [asdict(rep) for rep in reports],
     }
     with atomic_open(out) as f:
+        seal(payload)  # the new actor's digest
         torch.save(payload, f)
     table = pd.DataFrame([asdict(rep) for rep in reports])
     atomic_write_text(output_files.distil_rounds(out), table.to_csv(index=False))

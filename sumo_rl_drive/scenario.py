@@ -16,11 +16,18 @@ from typing import Any, Literal
 
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
 
-from sumo_rl_drive.config_files import allowed_keys, describe_validation_error, read_yaml_mapping
+from sumo_rl_drive.config_files import (
+    allowed_keys,
+    describe_validation_error,
+    read_yaml_mapping,
+    reject_bool_numbers,
+)
 from sumo_rl_drive.errors import ConfigError
 from sumo_rl_drive.reward import RewardSpec, load_reward
+from sumo_rl_drive.seeds import MAX_SEED
 from sumo_rl_drive.sim.cars import CAR_LENGTH_M, CAR_MIN_GAP_M, CAR_TAU_S
 from sumo_rl_drive.sim.network import DrivingSide, is_lefthand, read_net_header
+from sumo_rl_drive.sim.road import road_geometry
 from sumo_rl_drive.units import KMH_PER_MS
 from sumo_rl_drive.vehicle.model import VehicleParams
 
@@ -29,6 +36,8 @@ Range = tuple[float, float]
 
 class _Model(BaseModel):
     model_config = ConfigDict(extra="forbid", frozen=True, allow_inf_nan=False)
+
+    _no_bool_numbers = field_validator("*", mode="before")(classmethod(reject_bool_numbers))
 
 
 class NetworkConfig(_Model):
@@ -149,7 +158,24 @@ class EpisodeConfig(_Model):
     """Episode timing."""
 
     length_s: float = Field(200.0, gt=0, le=1e6, description="truncation after this [s]")
-    step_length_s: float = Field(0.1, gt=0, le=1.0, description="simulation step [s]")
+    step_length_s: float = Field(
+        0.1, ge=0.001, le=1.0, description="simulation step [s], a multiple of SUMO's 1 ms"
+    )
+
+    @field_validator("step_length_s")
+    @classmethod
+    def _whole_ms(cls, v: float) -> float:
+        if abs(v * 1000 - round(v * 1000)) > 1e-6:
+            raise ValueError(f"must be a whole number of milliseconds (SUMO's resolution), got {v}")
+        return v
+
+    @model_validator(mode="after")
+    def _one_step_at_least(self) -> EpisodeConfig:
+        if self.length_s < self.step_length_s:
+            raise ValueError(
+                f"length_s {self.length_s} is shorter than one step ({self.step_length_s} s)"
+            )
+        return self
 
     @property
     def max_steps(self) -> int:
@@ -160,13 +186,23 @@ class EpisodeConfig(_Model):
 class Scenario(_Model):
     """A whole scenario file."""
 
-    name: str = Field(description="short name, used in reports")
+    name: str = Field(
+        pattern=r"^[\w+-][\w .+-]{0,63}$",
+        description="short name, used in reports and file names: up to 64 letters, digits, "
+        "spaces and . + - _, not starting with a space or a dot",
+    )
     network: NetworkConfig
     traffic: TrafficConfig
     ego: EgoConfig = EgoConfig()
     episode: EpisodeConfig = EpisodeConfig()
     reward: str | dict[str, Any] = Field("highway-paper", description="preset name or inline spec")
-    seed: int = Field(0, ge=0, description="default seed of the env's RNG")
+    seed: int = Field(
+        0,
+        ge=0,
+        le=MAX_SEED,
+        description="default seed: a new env's first reset() without a seed is "
+        "reset(seed=seed), later unseeded resets continue the RNG; also scenario build's",
+    )
     source: Path | None = Field(None, exclude=True, description="file it was loaded from")
 
     @property
@@ -205,7 +241,22 @@ def scenario_from_dict(raw: dict[str, Any], source: Path | None = None) -> Scena
         )
     sc.reward_spec()  # reward errors at load time
     _check_side(sc, where)
+    _check_ring(sc, where)
     return sc
+
+
+def _check_ring(sc: Scenario, where: str) -> None:
+    """The network is a ring the env can drive, and a fixed start lies on it."""
+    try:
+        length = road_geometry(sc.network_path).length
+    except ConfigError as exc:  # names the file: not a readable network, not a closed ring
+        raise ConfigError(f"{where}: network.file: {exc}") from None
+    position = sc.ego.start.position_m
+    if isinstance(position, float | int) and position >= length:
+        raise ConfigError(
+            f"{where}: ego.start.position_m: {position:g} m is beyond the ring, which is "
+            f"{length:.1f} m long (allowed: [0, {length:.1f}) or 'random')"
+        )
 
 
 def _check_side(sc: Scenario, where: str) -> None:

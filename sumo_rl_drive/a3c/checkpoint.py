@@ -9,6 +9,8 @@ A checkpoint holds only tensors and primitive containers, so it loads with
   SharedRMSprop states;
 - ``progress``: ``global_step``, ``episodes``, ``collisions``, ``sim_time_s`` [s],
   ``wall_time_s`` [s] (cumulative over all sessions of the run);
+- ``weights_sha256``: digest of the actor's and critic's tensors (:func:`weights_digest`),
+  checked on reading (older files have none);
 - ``rng``: ``seed`` and ``worker_launches`` (processes started per worker slot). Worker
   seeds are derived from (seed, slot, launch), so a resumed run continues with fresh
   streams instead of replaying the first ones.
@@ -19,6 +21,7 @@ never with non-finite weights, so the last good checkpoint survives a diverged r
 
 from __future__ import annotations
 
+import hashlib
 import os
 from dataclasses import dataclass
 from pathlib import Path
@@ -35,6 +38,7 @@ from sumo_rl_drive.env.settings import ActionFrame
 from sumo_rl_drive.errors import CheckpointError, ConfigError, TrainingError
 
 FORMAT = "sumo_rl_drive.a3c.checkpoint/1"
+DIGEST_KEY = "weights_sha256"  # optional: checkpoints written before it have none
 _KEYS = (
     "format",
     "agent",
@@ -71,6 +75,7 @@ class Checkpoint:
     seed: int
     worker_launches: tuple[int, ...]
     payload: dict[str, Any]
+    path: Path = Path("<checkpoint>")  # the file it was read from
 
     @property
     def action_frame(self) -> ActionFrame:
@@ -119,9 +124,26 @@ def save_checkpoint(
         "progress": dict(vars(progress)),
         "rng": {"seed": seed, "worker_launches": list(worker_launches)},
     }
+    seal(payload)
     with atomic_open(path) as f:
         torch.save(payload, f)
     _fsync_dir(path.parent)
+
+
+def weights_digest(payload: dict[str, Any]) -> str:
+    """SHA-256 over the actor's and critic's tensors (names, dtypes, shapes and bytes)."""
+    h = hashlib.sha256()
+    for net in ("actor", "critic"):
+        for name, t in sorted(payload[net].items()):
+            h.update(f"{net}.{name}:{t.dtype}:{tuple(t.shape)}".encode())
+            h.update(t.detach().contiguous().numpy().tobytes())
+    return h.hexdigest()
+
+
+def seal(payload: dict[str, Any]) -> None:
+    """Store the digest of ``payload``'s weights in it (``read_checkpoint`` checks it); call
+    after the last change to the weights, before saving."""
+    payload[DIGEST_KEY] = weights_digest(payload)
 
 
 def _clone(obj: Any) -> Any:
@@ -184,11 +206,19 @@ def read_checkpoint(path: str | Path) -> Checkpoint:
         seed = int(payload["rng"]["seed"])
         launches = tuple(int(n) for n in payload["rng"]["worker_launches"])
         for key in ("actor", "critic"):
-            if not isinstance(payload[key], dict):
+            if not isinstance(payload[key], dict) or not all(
+                isinstance(t, torch.Tensor) for t in payload[key].values()
+            ):
                 raise TypeError(f"'{key}' is not a state dict")
     except (KeyError, TypeError, ValueError) as exc:
         raise CheckpointError(f"{path}: malformed content ({_first_line(exc)})") from exc
-    return Checkpoint(agent, obs_size, action_size, progress, seed, launches, payload)
+    for key in ("actor", "critic"):
+        bad = [n for n, t in payload[key].items() if not bool(torch.isfinite(t).all())]
+        if bad:
+            raise CheckpointError(f"{path}: non-finite weights in {key} {', '.join(bad)}")
+    if DIGEST_KEY in payload and payload[DIGEST_KEY] != weights_digest(payload):
+        raise CheckpointError(f"{path}: the weights do not match their digest (corrupt file)")
+    return Checkpoint(agent, obs_size, action_size, progress, seed, launches, payload, path)
 
 
 def restore_shared(ckpt: Checkpoint, shared: SharedModels, where: str = "checkpoint") -> None:

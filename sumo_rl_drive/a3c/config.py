@@ -3,21 +3,27 @@
 from __future__ import annotations
 
 from pathlib import Path
-from typing import Any
+from typing import Annotated, Any
 
 from pydantic import (
     BaseModel,
     ConfigDict,
     Field,
-    PositiveInt,
     ValidationError,
     field_validator,
     model_validator,
 )
 
-from sumo_rl_drive.config_files import describe_validation_error, read_yaml_mapping
+from sumo_rl_drive.config_files import (
+    describe_validation_error,
+    read_yaml_mapping,
+    reject_bool_numbers,
+)
 from sumo_rl_drive.env.settings import ActionFrame
 from sumo_rl_drive.errors import ConfigError
+
+MAX_HIDDEN_UNITS = 4096  # per layer: 4096 x 4096 float32 weights are 64 MiB a copy
+MAX_HIDDEN_LAYERS = 8
 
 
 class AgentConfig(BaseModel):
@@ -30,12 +36,16 @@ class AgentConfig(BaseModel):
     at 0.5 that gradient is exactly ``(V - R) dV/dtheta_v``, the paper's update.
     """
 
-    model_config = ConfigDict(frozen=True, extra="forbid")
+    model_config = ConfigDict(frozen=True, extra="forbid", allow_inf_nan=False)
 
-    hidden_sizes: tuple[PositiveInt, ...] = Field(
+    _no_bool_numbers = field_validator("*", mode="before")(classmethod(reject_bool_numbers))
+
+    hidden_sizes: tuple[Annotated[int, Field(ge=1, le=MAX_HIDDEN_UNITS)], ...] = Field(
         default=(500, 500),
         min_length=1,
-        description="Widths of the hidden ReLU layers of both actor and critic [units].",
+        max_length=MAX_HIDDEN_LAYERS,
+        description="Widths of the hidden ReLU layers of both actor and critic [units]: "
+        f"1 to {MAX_HIDDEN_LAYERS} layers of 1 to {MAX_HIDDEN_UNITS} units.",
     )
     variance_offset: float = Field(
         default=0.04,

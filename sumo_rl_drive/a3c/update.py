@@ -68,6 +68,10 @@ def _finite_update(policy_loss: torch.Tensor, value_loss: torch.Tensor, *models:
     )
 
 
+_DUMPS_PER_PROCESS = 3  # rollouts saved for inspection; later skips are only counted
+_skipped = 0  # non-finite updates skipped by this process
+
+
 def _dump_rollout(
     obs: torch.Tensor,
     actions: torch.Tensor,
@@ -76,7 +80,16 @@ def _dump_rollout(
     actor: nn.Module,
     critic: nn.Module,
 ) -> None:
-    """Save a rollout whose update was not finite, and say where on stderr."""
+    """Save a rollout whose update was not finite, and say where on stderr (the first
+    :data:`_DUMPS_PER_PROCESS` of a process; later ones are counted every 100)."""
+    global _skipped
+    _skipped += 1
+    if _skipped > _DUMPS_PER_PROCESS:
+        if _skipped % 100 == 0:
+            print(
+                f"a3c: {_skipped} non-finite updates skipped (pid {os.getpid()})", file=sys.stderr
+            )
+        return
     fd, path = tempfile.mkstemp(prefix="a3c-nonfinite-rollout-", suffix=".pt")
     os.close(fd)
     torch.save(

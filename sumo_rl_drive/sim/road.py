@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from functools import lru_cache
 from pathlib import Path
 
 import numpy as np
@@ -324,3 +325,9 @@ class RoadGeometry:
         miss = parallel | (t < 0) | (along < 0) | (along > 1)
         t[miss] = max_range
         return np.minimum(t.min(axis=1), max_range)
+
+
+@lru_cache(maxsize=8)
+def road_geometry(net_file: Path) -> RoadGeometry:
+    """The geometry of a network file, parsed once per process."""
+    return RoadGeometry.from_net_file(net_file)

@@ -26,12 +26,28 @@ _HALF_PI = 0.5 * math.pi
 _TWO_PI = 2.0 * math.pi
 
 
+#: What a road vehicle can be [m, m, m, m, rad/s, m/s², m/s², m/s³, m/s]: beyond these a
+#: value is a typo, not a car (a 1e6 m ego would cover the whole ring).
+_UPPER_BOUNDS = {
+    "length": 25.0,
+    "width": 4.0,
+    "wheelbase": 20.0,
+    "cg_to_rear": 20.0,
+    "max_steer_rate": 10.0,
+    "max_accel": 30.0,
+    "max_decel": 30.0,
+    "max_jerk": 1000.0,
+    "max_speed": 120.0,
+}
+
+
 @dataclass(frozen=True)
 class VehicleParams:
     """Physical parameters of the ego car; defaults: a mid-size passenger car.
 
     Raises:
-        ConfigError: a field is not a finite positive number, ``cg_to_rear`` is not inside
+        ConfigError: a field is not a finite positive number or above what a road vehicle
+            can be (``_UPPER_BOUNDS``), ``cg_to_rear`` is not inside
             the wheelbase, ``wheelbase`` exceeds ``length`` or ``max_steer`` is not below
             pi/2. The message names the field.
     """
@@ -68,6 +84,11 @@ class VehicleParams:
             if not math.isfinite(value) or value <= 0.0:
                 raise ConfigError(
                     f"VehicleParams.{f.name}: must be a finite number > 0, got {value!r}"
+                )
+            if value > _UPPER_BOUNDS.get(f.name, math.inf):
+                raise ConfigError(
+                    f"VehicleParams.{f.name}: at most {_UPPER_BOUNDS[f.name]:g} for a road "
+                    f"vehicle, got {value!r}"
                 )
         if self.cg_to_rear >= self.wheelbase:
             raise ConfigError(

@@ -9,6 +9,7 @@ import pytest
 import torch
 from helpers import ROUTES
 
+from sumo_rl_drive.a3c import checkpoint as checkpoint_module
 from sumo_rl_drive.a3c.checkpoint import (
     Progress,
     load_policy,
@@ -150,14 +151,52 @@ def test_load_policy_acts_with_the_mean(tmp_path: Path) -> None:
 
 @pytest.mark.parametrize("frame", ["vehicle", "road"])
 def test_evaluation_acts_in_the_checkpoints_action_frame(tmp_path: Path, frame: str) -> None:
+    from sumo_rl_drive.env.observation import OBS_SIZE
     from sumo_rl_drive.evaluation.evaluate import make_actor
+    from sumo_rl_drive.policies.trained import policy_env
 
     path = tmp_path / "checkpoint.pt"
     agent = AGENT.model_copy(update={"action_frame": frame})
-    save_checkpoint(path, _shared(0, agent), agent, 3, 2, PROGRESS, seed=9, worker_launches=())
+    shared = _shared(0, agent, obs=OBS_SIZE)
+    save_checkpoint(path, shared, agent, OBS_SIZE, 2, PROGRESS, seed=9, worker_launches=())
     act, ckpt = make_actor("a3c", str(path), seed=0)
     assert ckpt is not None and ckpt.action_frame == frame
+    env = policy_env(ckpt, ROUTES / "highway.yaml")
+    assert env.action_frame == frame
+    env.close()
+    assert act(np.zeros(OBS_SIZE, np.float32), None).shape == (2,)  # type: ignore[arg-type]
+
+
+def test_a_checkpoint_for_another_observation_size_does_not_build_an_env(tmp_path: Path) -> None:
     from sumo_rl_drive.policies.trained import policy_env
 
-    assert policy_env(ckpt, ROUTES / "highway.yaml").action_frame == frame
-    assert act(np.zeros(3, np.float32), None).shape == (2,)  # type: ignore[arg-type]
+    path = tmp_path / "checkpoint.pt"
+    save_checkpoint(path, _shared(0), AGENT, 3, 2, PROGRESS, seed=9, worker_launches=())
+    with pytest.raises(CheckpointError, match=r"checkpoint.pt: made for obs/action sizes 3/2"):
+        policy_env(read_checkpoint(path), ROUTES / "highway.yaml")
+
+
+def test_non_finite_weights_are_refused_on_reading(tmp_path: Path) -> None:
+    path = tmp_path / "checkpoint.pt"
+    save_checkpoint(path, _shared(0), AGENT, 3, 2, PROGRESS, seed=9, worker_launches=())
+    payload = torch.load(path, weights_only=True)
+    name = next(iter(payload["critic"]))
+    payload["critic"][name][0] = float("nan")
+    checkpoint_module.seal(payload)  # a NaN the digest agrees with: caught as non-finite
+    torch.save(payload, path)
+    with pytest.raises(CheckpointError, match=f"non-finite weights in critic {name}"):
+        read_checkpoint(path)
+
+
+def test_flipped_bytes_in_the_weights_fail_the_digest(tmp_path: Path) -> None:
+    path = tmp_path / "checkpoint.pt"
+    save_checkpoint(path, _shared(0), AGENT, 3, 2, PROGRESS, seed=9, worker_launches=())
+    payload = torch.load(path, weights_only=True)
+    name = next(iter(payload["actor"]))
+    payload["actor"][name].view(-1)[0] += 1e-3  # still finite, still loads
+    torch.save(payload, path)
+    with pytest.raises(CheckpointError, match="do not match their digest"):
+        read_checkpoint(path)
+    del payload[checkpoint_module.DIGEST_KEY]  # a checkpoint from before digests: loads
+    torch.save(payload, path)
+    assert read_checkpoint(path).obs_size == 3

@@ -47,7 +47,24 @@ def road_geometry(net_file: Path) -> RoadGeometry:
 
 
 class HighwayCruiseEnv(gym.Env[np.ndarray, np.ndarray]):
-    """Gymnasium env around one SUMO simulation (started on the first ``reset``)."""
+    """Gymnasium env around one SUMO simulation (started on the first ``reset``).
+
+    Episodes: once ``step`` has returned ``terminated`` or ``truncated``, the next
+    ``step`` raises ``RuntimeError`` until ``reset()`` starts a new episode (as it does
+    before the first ``reset()`` and after ``close()``).
+
+    Seeding: ``reset(seed=s)`` seeds the env's RNG (traffic, ego start) and starts a
+    fresh SUMO with a seed drawn from it, so the same ``s`` gives the same episode.
+    ``reset()`` without a seed continues the RNG; only on an env whose RNG does not
+    exist yet (the first reset of a new env) it seeds with the scenario's ``seed``,
+    exactly as ``reset(seed=scenario.seed)`` would, so a new env's first episode is
+    reproducible. (Vector envs reset without a seed therefore start alike: pass one.)
+
+    Copies: an env whose SUMO does not run (never reset, or closed) can be pickled and
+    deep-copied; the copy starts its own SUMO on its first ``reset``. A running env
+    cannot: ``copy.deepcopy`` and ``pickle.dumps`` raise ``TypeError`` (libsumo's live
+    simulation cannot be copied), so copy it before ``reset()`` or after ``close()``.
+    """
 
     metadata = {"render_modes": ["rgb_array"], "render_fps": 10}
 
@@ -103,6 +120,7 @@ class HighwayCruiseEnv(gym.Env[np.ndarray, np.ndarray]):
         )
         self._episode = 0
         self._steps = 0
+        self._episode_over = False  # the last step terminated or truncated: reset() next
         self._t0 = 0.0
         self._prev_accel = (0.0, 0.0)
         self._snapshot: Snapshot | None = None
@@ -113,6 +131,8 @@ class HighwayCruiseEnv(gym.Env[np.ndarray, np.ndarray]):
     def reset(
         self, *, seed: int | None = None, options: dict[str, Any] | None = None
     ) -> tuple[np.ndarray, dict[str, Any]]:
+        if seed is None and self._np_random is None:
+            seed = self.scenario.seed  # a new env's default seed (the class docstring)
         super().reset(seed=seed)
         if seed is not None or not self.bridge.running:
             # SUMO's own seed, derived from the env's: a fresh simulation per explicit seed.
@@ -127,6 +147,7 @@ class HighwayCruiseEnv(gym.Env[np.ndarray, np.ndarray]):
         snap = self.bridge.reset(plan, x, y, heading)
         self._t0 = snap.time  # the episode's time 0: sim_time_s = 0.1·k after k steps
         self._steps = 0
+        self._episode_over = False
         self._prev_accel = (0.0, 0.0)
         obs, _, info = self._observe(snap, 0.0, 0.0)
         return obs, info
@@ -134,6 +155,11 @@ class HighwayCruiseEnv(gym.Env[np.ndarray, np.ndarray]):
     def step(self, action: np.ndarray) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:
         if self._snapshot is None or not self.bridge.running:
             raise RuntimeError("call reset() before step()")
+        if self._episode_over:
+            raise RuntimeError(
+                "the episode has ended (the last step terminated or truncated): "
+                "call reset() before step()"
+            )
         act = np.asarray(action, dtype=float).reshape(-1)
         if act.shape != (2,):
             raise ValueError(f"action must have shape (2,), got {np.shape(action)}")
@@ -153,6 +179,7 @@ class HighwayCruiseEnv(gym.Env[np.ndarray, np.ndarray]):
         obs, terms, info = self._observe(snap, a_x, a_y)
         terminated = bool(info["collision"] or info["offroad"])
         truncated = not terminated and self._steps >= self.max_steps
+        self._episode_over = terminated or truncated
         reward = self.reward_spec.reward(terms, terminated)
         self._prev_accel = (a_x, a_y)
         return obs, float(reward), terminated, truncated, info

@@ -78,6 +78,11 @@ class RewardTerm:
         params = _check_term(self.item, self.function, self.params, where)
         object.__setattr__(self, "params", MappingProxyType(params))
 
+    def __reduce__(self) -> tuple[Any, ...]:
+        # pickle and deepcopy rebuild the term through its constructor (re-validated), since
+        # the read-only params mapping itself cannot be pickled
+        return (RewardTerm, (self.item, self.function, dict(self.params)))
+
     def bind(self) -> Callable[[float], float]:
         """The fast scalar evaluation ``f -> e(f)`` of this term."""
         return FUNCTIONS[self.function].bind(self.params)
@@ -121,6 +126,11 @@ class RewardSpec:
         evals = tuple((label, t.item, t.bind()) for label, t in labelled)
         object.__setattr__(self, "_evals", evals)
 
+    def __reduce__(self) -> tuple[Any, ...]:
+        # pickle and deepcopy rebuild the spec through its constructor: the bound
+        # evaluation functions (closures) cannot be pickled, and are derived anyway
+        return (_rebuild_spec, (self.name, self.gamma, self.terms))
+
     @property
     def labels(self) -> tuple[str, ...]:
         """Term labels ``e{k}_{item}``, the keys of :attr:`RewardTerms.evaluation`."""
@@ -148,6 +158,11 @@ class RewardSpec:
         """The inline shape ``{name, gamma, terms: [...]}``; round-trips through
         :func:`load_reward`."""
         return {"name": self.name, "gamma": self.gamma, "terms": [t.to_dict() for t in self.terms]}
+
+
+def _rebuild_spec(name: str, gamma: float, terms: tuple[RewardTerm, ...]) -> RewardSpec:
+    """:class:`RewardSpec` from positional fields (its constructor is keyword-only)."""
+    return RewardSpec(name=name, gamma=gamma, terms=terms)
 
 
 def load_reward(obj: str | Mapping[str, Any], source: str = "reward") -> RewardSpec:

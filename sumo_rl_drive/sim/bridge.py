@@ -171,6 +171,22 @@ class SumoBridge:
             self._tmp.cleanup()
             self._tmp = None
 
+    def __getstate__(self) -> dict[str, Any]:
+        """For pickle and deepcopy: a bridge that is not running copies as it is; the copy
+        writes its own route file when it starts. A running one refuses (``TypeError``,
+        like any object pickle cannot take): libsumo's simulation lives inside this
+        process and cannot be copied."""
+        if self.running:
+            raise TypeError(
+                "cannot pickle or copy a SumoBridge (or the env that owns it) while its SUMO "
+                "simulation runs: libsumo runs the simulation inside this process and it "
+                "cannot be copied; copy the env before its first reset() or after close()"
+            )
+        state = self.__dict__.copy()
+        state["_tmp"] = None  # the temporary directory (if any) stays with this bridge
+        state["_subscribed"] = False
+        return state
+
     def __enter__(self) -> SumoBridge:
         return self
 

@@ -17,12 +17,15 @@ from typing import Any
 import numpy as np
 
 from sumo_rl_drive.env.highway import HighwayCruiseEnv
+from sumo_rl_drive.errors import ConfigError
 from sumo_rl_drive.scenario import load_scenario
+from sumo_rl_drive.seeds import check_seed
 
 
 def measure_env(scenario_file: str | Path, steps: int, seed: int) -> dict[str, Any]:
     """Raw SUMO steps/s, env steps/s (random actions), their ratio, reset time, and the
     floor: the env's own ego poses replayed through the bridge's libsumo calls alone."""
+    _check_counts(steps, seed)
     sc = load_scenario(scenario_file)
     env = HighwayCruiseEnv(sc)
     try:
@@ -76,6 +79,13 @@ def measure_env(scenario_file: str | Path, steps: int, seed: int) -> dict[str, A
     }
 
 
+def _check_counts(steps: int, seed: int) -> None:
+    """``--steps`` >= 1 (every figure is a rate over them) and ``--seed`` in range."""
+    if isinstance(steps, bool) or not isinstance(steps, int) or steps < 1:
+        raise ConfigError(f"--steps: {steps!r} must be an integer >= 1")
+    check_seed(seed, "--seed")
+
+
 def bench_env(scenario_file: str, steps: int, seed: int) -> int:
     """Print the env figures (one line each, then JSON)."""
     r = measure_env(scenario_file, steps, seed)
@@ -103,6 +113,7 @@ def bench_learner_cli(scenario_file: str, agent_file: str, steps: int, seed: int
     from sumo_rl_drive.a3c.config import load_agent
     from sumo_rl_drive.training import HighwayEnvFactory
 
+    _check_counts(steps, seed)
     scenario = load_scenario(scenario_file)  # fail early, in this process, on a bad file
     r = bench_learner(HighwayEnvFactory(scenario), load_agent(agent_file), steps, seed)
     for k, v in r.items():

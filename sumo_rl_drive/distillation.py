@@ -31,6 +31,7 @@ from sumo_rl_drive.errors import ConfigError
 from sumo_rl_drive.policies.guard import CutInGuard
 from sumo_rl_drive.policies.trained import policy_env
 from sumo_rl_drive.scenario import Scenario, load_scenario
+from sumo_rl_drive.seeds import check_seed
 
 
 @dataclass(frozen=True)
@@ -85,7 +86,9 @@ def distil_guard(
     they have seeds ``cfg.seed`` onward, the starts after all the long episodes.
 
     Raises:
-        ConfigError: bad counts, no scenario, or ``out`` is the checkpoint itself.
+        ConfigError: bad counts, a seed outside :data:`~sumo_rl_drive.seeds.MAX_SEED` (also
+            the last one, ``cfg.seed + rounds * (episodes + starts) - 1``), no scenario,
+            ``out`` (or its ``.csv``) cannot be written or is the checkpoint itself.
         CheckpointError: the checkpoint cannot be read.
     """
     if cfg.rounds < 1 or cfg.episodes_per_round < 1 or cfg.starts_per_round < 0:
@@ -93,10 +96,21 @@ def distil_guard(
             f"distil: --rounds {cfg.rounds} and --episodes {cfg.episodes_per_round} must be"
             f" >= 1, --starts {cfg.starts_per_round} >= 0"
         )
+    episodes = cfg.rounds * (cfg.episodes_per_round + cfg.starts_per_round)
+    check_seed(cfg.seed, "--seed", last=cfg.seed + episodes - 1)
     if not scenarios:
         raise ConfigError("distil: give at least one --scenario")
+    rounds_csv = output_files.distil_rounds(out)
     if out.resolve() == Path(checkpoint).resolve():
         raise ConfigError(f"distil: --out {out} would overwrite the checkpoint it starts from")
+    if rounds_csv.resolve() in (out.resolve(), Path(checkpoint).resolve()):
+        raise ConfigError(
+            f"distil: --out {out}: its rounds go to {rounds_csv}, which would overwrite "
+            f"{'it' if rounds_csv.resolve() == out.resolve() else 'the checkpoint'}; "
+            "name the output F.pt"
+        )
+    output_files.check_output_file(out, "--out")
+    output_files.check_output_file(rounds_csv, "--out")
     ckpt = read_checkpoint(checkpoint)
     loaded = [load_scenario(sc) for sc in scenarios]
     threads = torch.get_num_threads()
@@ -118,7 +132,7 @@ def distil_guard(
         seal(payload)  # the new actor's digest
         torch.save(payload, f)
     table = pd.DataFrame([asdict(rep) for rep in reports])
-    atomic_write_text(output_files.distil_rounds(out), table.to_csv(index=False))
+    atomic_write_text(rounds_csv, table.to_csv(index=False))
     return reports
 
 

@@ -14,8 +14,10 @@ from typing import Any
 import gymnasium
 
 from sumo_rl_drive.env.settings import ActionFrame
+from sumo_rl_drive.errors import ConfigError
 from sumo_rl_drive.reward import load_reward
 from sumo_rl_drive.scenario import Scenario, load_scenario
+from sumo_rl_drive.seeds import check_seed
 
 
 @dataclass(frozen=True)
@@ -57,12 +59,21 @@ def run_training(
     progress: bool,
     init_from: Path | None = None,
 ) -> int:
-    """Validate the files, then train; returns the exit code."""
+    """Validate the options and files, then train; returns the exit code."""
+    from sumo_rl_drive.a3c import run_folder
     from sumo_rl_drive.a3c.config import load_agent
-    from sumo_rl_drive.a3c.trainer import TrainConfig, train
+    from sumo_rl_drive.a3c.train_config import check_workers
+    from sumo_rl_drive.a3c.trainer import TrainConfig, summary_line, train
 
+    check_seed(seed, "--seed")
+    if workers < 1:
+        raise ConfigError(f"--workers: {workers} must be >= 1")
+    check_workers(workers, "--workers")
+    if steps < 1:
+        raise ConfigError(f"--steps: {steps} must be >= 1")
     sc = load_scenario(scenario)
     agent_cfg = load_agent(agent)
+    run_folder.check_run_folder(out, resume, "--out")  # creates nothing
     resolved = {
         "scenario_file": str(Path(scenario).resolve()),
         "scenario": sc.model_dump(mode="json"),
@@ -93,6 +104,6 @@ def run_training(
             progress=progress,
         )
     )
-    if not progress:
-        print(summary)
+    if not progress:  # else the trainer printed it below the bar
+        print(summary_line(summary))
     return 0

@@ -21,6 +21,8 @@ from typing import Any
 from sumo_rl_drive.a3c.config import AgentConfig
 from sumo_rl_drive.a3c.trainer import TrainConfig, TrainSummary, train
 from sumo_rl_drive.a3c.worker import EnvFactory
+from sumo_rl_drive.errors import ConfigError
+from sumo_rl_drive.seeds import check_seed
 
 
 def bare_env_steps_per_s(env_factory: EnvFactory, steps: int, seed: int) -> float:
@@ -53,7 +55,8 @@ def bench_learner(
         process [MiB]).
     """
     if steps_per_run < 1:
-        raise ValueError(f"steps_per_run must be >= 1, got {steps_per_run}")
+        raise ConfigError(f"steps_per_run: {steps_per_run} must be >= 1")
+    check_seed(seed, "seed")
     bare = bare_env_steps_per_s(env_factory, steps_per_run, seed)
     runs: dict[int, TrainSummary] = {}
     with tempfile.TemporaryDirectory(prefix="a3c-bench-") as tmp:

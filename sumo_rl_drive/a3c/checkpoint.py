@@ -240,12 +240,28 @@ def restore_shared(ckpt: Checkpoint, shared: SharedModels, where: str = "checkpo
 
 
 def _first_line(exc: BaseException) -> str:
-    """The most telling single line of an exception (state-dict errors put it second)."""
-    lines = [ln.strip() for ln in str(exc).splitlines() if ln.strip()]
+    """The most telling single line of an exception (state-dict errors put it second).
+
+    Of torch's "Weights only load failed" only the unpickler's reason: its advice to load
+    with ``weights_only=False`` (which runs arbitrary code) is not for our users.
+    """
+    import re
+
+    text = re.sub(r"\x1b\[[0-9;]*m", "", str(exc))  # torch's bold
+    lines = [ln.strip() for ln in text.splitlines() if ln.strip()]
     if not lines:
         return type(exc).__name__
     if lines[0].startswith("Error(s) in loading state_dict") and len(lines) > 1:
         return lines[1]
+    if lines[0].startswith("Weights only load failed"):
+        marker = "WeightsUnpickler error:"
+        for k, line in enumerate(lines):
+            if marker in line:
+                reason = line.split(marker, 1)[1].strip() or "".join(lines[k + 1 : k + 2])
+                return f"not plain tensors: {reason.split('. ')[0].rstrip('.')}"
+        return "not plain tensors"
+    if lines[0].startswith("PytorchStreamReader failed"):  # then a paragraph of guesses
+        return lines[0].split(". ")[0]
     return lines[0]
 
 

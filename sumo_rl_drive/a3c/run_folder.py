@@ -1,17 +1,21 @@
 """The run folder of a training run: start fresh, resume, or start from another checkpoint.
 
-Before the workers start, the trainer checks the folder (a fresh run refuses one that
-holds a run), reads and checks the checkpoint to resume or to start from, cuts the CSVs
-back to the resumed checkpoint's step, and writes ``config.yaml``. File names:
-:mod:`sumo_rl_drive.output_files`.
+Before the workers start, the trainer checks the folder (writable; a fresh run refuses one
+that holds a run, a resume one without a checkpoint), locks it for the whole run (a second
+trainer on the same folder stops at once), reads and checks the checkpoint to resume or to
+start from, cuts the CSVs back to the resumed checkpoint's step, and writes
+``config.yaml``. File names: :mod:`sumo_rl_drive.output_files`.
 """
 
 from __future__ import annotations
 
 import dataclasses
+import fcntl
 import hashlib
+import os
 import sys
-from collections.abc import Mapping
+from collections.abc import Iterator, Mapping
+from contextlib import contextmanager
 from pathlib import Path
 from typing import Any
 
@@ -29,6 +33,84 @@ from sumo_rl_drive.provenance import versions
 from sumo_rl_drive.report.csv_log import last_value, repair_csv
 
 
+def check_run_folder(out: Path, resume: bool, what: str, create: bool = False) -> Path:
+    """``out`` as a run folder to write into (see
+    :func:`~sumo_rl_drive.output_files.check_output_dir`; ``create`` makes a missing one);
+    with ``resume`` it must hold a checkpoint, and a missing folder is not created.
+
+    Raises:
+        CheckpointError: ``resume`` and no checkpoint in ``out``.
+        ConfigError: ``out`` is not a folder, or cannot be created or written into.
+    """
+    if resume and not (out / output_files.CHECKPOINT).is_file():
+        raise CheckpointError(f"{out}: no run to resume (no {output_files.CHECKPOINT})")
+    return output_files.check_output_dir(out, what, create=create)
+
+
+@contextmanager
+def locked(out: Path) -> Iterator[None]:
+    """Hold the run folder's lock (``flock`` on ``out/.lock``, which holds this pid) for the
+    block; the lock file is removed on the way out, also on errors and Ctrl-C.
+
+    Raises:
+        ConfigError: another process holds the lock (its pid in the message, if known).
+    """
+    path = out / output_files.LOCK
+    while True:
+        try:
+            fd = os.open(path, os.O_RDWR | os.O_CREAT, 0o644)
+        except OSError as exc:
+            raise ConfigError(
+                f"{out}: cannot create the lock file {output_files.LOCK} "
+                f"({output_files.os_reason(exc)})"
+            ) from exc
+        try:
+            fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except BlockingIOError:
+            pid = _read_pid(fd)
+            os.close(fd)
+            raise ConfigError(
+                f"{out}: another training run is using this folder"
+                + (f" (pid {pid})" if pid else "")
+            ) from None
+        except BaseException:
+            os.close(fd)
+            raise
+        # the lock is ours only if the file is still the one at ``path``: the previous
+        # holder removes it on the way out, possibly between our open and our flock
+        try:
+            current = os.stat(path)
+        except FileNotFoundError:
+            current = None
+        mine = os.fstat(fd)
+        if current is not None and (current.st_dev, current.st_ino) == (mine.st_dev, mine.st_ino):
+            break
+        os.close(fd)
+    try:
+        try:
+            os.ftruncate(fd, 0)
+            os.write(fd, f"{os.getpid()}\n".encode())
+        except OSError:  # e.g. a full disk: the lock holds without its pid
+            pass
+        yield
+    finally:
+        try:
+            path.unlink(missing_ok=True)  # while still holding it (see above)
+        except OSError:
+            pass
+        finally:
+            os.close(fd)
+
+
+def _read_pid(fd: int) -> int | None:
+    """The pid recorded in a lock file (``None`` if none yet or unreadable)."""
+    try:
+        text = os.pread(fd, 32, 0).decode("ascii", "replace").strip()
+    except OSError:
+        return None
+    return int(text) if text.isdigit() else None
+
+
 def checkpoint_to_resume(config: TrainConfig, obs_size: int, action_size: int) -> Checkpoint | None:
     """The run's own checkpoint with ``resume``; else check that the folder holds no run."""
     out = config.out_dir
@@ -40,7 +122,7 @@ def checkpoint_to_resume(config: TrainConfig, obs_size: int, action_size: int) -
         if existing:
             raise ConfigError(
                 f"{out}: already holds a run ({', '.join(existing)}); "
-                "pass resume=True or choose a new out_dir"
+                "pass --resume to continue it, or choose a new --out"
             )
         return None
     return checked_checkpoint(path, config.agent, obs_size, action_size)

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import os
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -10,6 +11,37 @@ from typing import Any, Literal
 from sumo_rl_drive.a3c.config import AgentConfig
 from sumo_rl_drive.a3c.worker import EnvFactory
 from sumo_rl_drive.errors import ConfigError
+from sumo_rl_drive.seeds import check_seed
+
+WORKER_MEMORY_BYTES = 400 * 1024**2
+"""What one worker process may need [bytes]: its peak RSS is ~350 MB with the paper's
+networks (README, Benchmarks), 400 MB its target."""
+
+
+def max_workers() -> tuple[int, str]:
+    """How many worker processes this machine can hold, and why: at most 4 per CPU and
+    one per :data:`WORKER_MEMORY_BYTES` of total RAM (never fewer than 1)."""
+    cpus = os.cpu_count() or 1
+    try:
+        ram = os.sysconf("SC_PAGE_SIZE") * os.sysconf("SC_PHYS_PAGES")
+    except (ValueError, OSError, AttributeError):  # not known on this platform
+        ram = 0
+    if ram <= 0:
+        return 4 * cpus, f"4 × {cpus} CPUs"
+    by_ram = max(1, ram // WORKER_MEMORY_BYTES)
+    why = f"min(4 × {cpus} CPUs, {ram / 1024**3:.1f} GiB RAM / 400 MB per worker = {by_ram})"
+    return min(4 * cpus, by_ram), why
+
+
+def check_workers(workers: int, what: str) -> int:
+    """``workers`` if this machine can hold that many worker processes (see
+    :func:`max_workers`), else a :class:`ConfigError` naming ``what``, the limit and why."""
+    limit, why = max_workers()
+    if workers > limit:
+        raise ConfigError(
+            f"{what}: {workers} workers is more than this machine can hold: at most {limit} = {why}"
+        )
+    return workers
 
 
 @dataclass(frozen=True)
@@ -45,7 +77,6 @@ class TrainConfig:
         checks = [
             (self.steps >= 1, "steps", "an integer >= 1"),
             (self.workers >= 1, "workers", "an integer >= 1"),
-            (self.seed >= 0, "seed", "an integer >= 0"),
             (
                 self.start_method in ("spawn", "forkserver"),
                 "start_method",
@@ -64,6 +95,8 @@ class TrainConfig:
                 raise ConfigError(
                     f"TrainConfig: field '{name}' must be {allowed}, got {getattr(self, name)!r}"
                 )
+        check_seed(self.seed, "TrainConfig: field 'seed'")
+        check_workers(self.workers, "TrainConfig: field 'workers'")
         object.__setattr__(self, "out_dir", Path(self.out_dir))
         if self.init_from is not None:
             object.__setattr__(self, "init_from", Path(self.init_from))
@@ -76,6 +109,7 @@ class TrainSummary:
     out_dir: Path
     checkpoint: Path
     global_step: int
+    session_steps: int  # global steps of this session (after the resumed checkpoint's)
     episodes: int
     sim_time_s: float  # cumulative simulated time [s]
     wall_time_s: float  # cumulative wall time [s]

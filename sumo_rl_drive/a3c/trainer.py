@@ -4,8 +4,10 @@
 optimizers in shared memory, starts one process per worker (``spawn`` by default: the
 SUMO env imports libsumo, which must not be forked), and supervises them. It is the only
 writer of ``config.yaml``, ``episodes.csv``, ``progress.csv`` and ``checkpoint.pt`` in
-``out_dir``. A worker that dies is logged on stderr and replaced; non-finite shared weights
-stop the run with :class:`TrainingError` and leave the last checkpoint as it was.
+``out_dir``, which it locks for the whole run. A worker that dies is logged on stderr and
+replaced; non-finite shared weights stop the run with :class:`TrainingError` and leave the
+last checkpoint as it was, and so does a write that fails (a full disk, a folder turned
+read-only): the message says the step ``--resume`` will start from.
 
 The trainer builds one env with ``env_factory(seed)`` to read its spaces and closes it
 without calling ``reset`` (so an env should start its simulator in ``reset``, not
@@ -17,6 +19,9 @@ from __future__ import annotations
 import os
 import sys
 import time
+from collections.abc import Iterator
+from contextlib import contextmanager
+from pathlib import Path
 from typing import Any
 
 import gymnasium
@@ -41,17 +46,19 @@ _POLL_S = 0.05  # supervision period [s]
 _FINITE_CHECK_S = 1.0  # period of the NaN/inf check of the shared model [s]
 _NAN_CONFIRMATIONS = 3  # re-reads, _POLL_S apart, before non-finite weights stop a run
 
-__all__ = ["TrainConfig", "TrainSummary", "TrainerStatus", "train"]
+__all__ = ["TrainConfig", "TrainSummary", "TrainerStatus", "summary_line", "train"]
 
 
 def train(config: TrainConfig) -> TrainSummary:
     """Train, or resume, until ``config.steps`` global steps (module docstring has the rest).
 
     Raises:
-        ConfigError: bad env spaces, or ``out_dir`` holds a run and ``resume`` is false.
+        ConfigError: bad env spaces, ``out_dir`` is not a writable folder, holds a run and
+            ``resume`` is false, or another trainer is using it.
         CheckpointError: the checkpoint to resume or to start from (``init_from``) is
             missing, corrupt or does not fit the env and the agent's networks.
-        TrainingError: non-finite shared weights, or workers keep dying.
+        TrainingError: non-finite shared weights, workers keep dying, or a write into
+            ``out_dir`` failed.
     """
     threads = torch.get_num_threads()
     torch.set_num_threads(1)  # the trainer only supervises; idle threads would spin
@@ -63,6 +70,12 @@ def train(config: TrainConfig) -> TrainSummary:
 
 def _train(config: TrainConfig) -> TrainSummary:
     obs_size, action_size = _env_sizes(config.env_factory, config.seed)
+    run_folder.check_run_folder(config.out_dir, config.resume, "out_dir", create=True)
+    with run_folder.locked(config.out_dir):
+        return _train_locked(config, obs_size, action_size)
+
+
+def _train_locked(config: TrainConfig, obs_size: int, action_size: int) -> TrainSummary:
     ckpt = run_folder.checkpoint_to_resume(config, obs_size, action_size)
     shared = build_shared_models(config.agent, obs_size, action_size, config.seed)
     start, launches = Progress(), [0] * config.workers
@@ -71,14 +84,41 @@ def _train(config: TrainConfig) -> TrainSummary:
         init = run_folder.checked_checkpoint(config.init_from, config.agent, obs_size, action_size)
         restore_shared(init, shared, where=str(config.init_from))
         init_record = run_folder.init_record(config.init_from, init)
+    ckpt_path = config.out_dir / output_files.CHECKPOINT
     if ckpt is not None:
         init_record = run_folder.previous_init_record(config.out_dir)
-        restore_shared(ckpt, shared, where=str(config.out_dir / output_files.CHECKPOINT))
-        start = run_folder.repair_reports(config.out_dir, ckpt.progress)
+        restore_shared(ckpt, shared, where=str(ckpt_path))
+        with _writing(config.out_dir, ckpt_path, ckpt.progress.global_step):
+            start = run_folder.repair_reports(config.out_dir, ckpt.progress)
         launches = list(ckpt.worker_launches)
         launches += [0] * max(0, config.workers - len(launches))
-    run_folder.write_run_config(config, obs_size, action_size, start.global_step, init_record)
-    return _Session(config, shared, obs_size, action_size, start, launches).run()
+    with _writing(config.out_dir / output_files.CONFIG, ckpt_path, start.global_step):
+        run_folder.write_run_config(config, obs_size, action_size, start.global_step, init_record)
+    with _writing(config.out_dir, ckpt_path, start.global_step):
+        session = _Session(config, shared, obs_size, action_size, start, launches)
+    return session.run()
+
+
+class _WriteFailed(TrainingError):
+    """A write into the run folder failed: the run stops, the checkpoint on disk stays."""
+
+
+@contextmanager
+def _writing(path: Path, ckpt_path: Path, saved_step: int) -> Iterator[None]:
+    """Turn an :class:`OSError` of the block (writing ``path``) into one line that says
+    where ``--resume`` will start: ``saved_step``, if ``ckpt_path`` is on disk."""
+    try:
+        yield
+    except OSError as exc:
+        where = exc.filename if exc.filename and path.is_dir() else path
+        hint = (
+            f"--resume will start from step {saved_step}"
+            if ckpt_path.is_file()
+            else "no checkpoint was saved, so there is nothing to --resume"
+        )
+        raise _WriteFailed(
+            f"{where}: cannot write ({output_files.os_reason(exc)}); training stopped, {hint}"
+        ) from exc
 
 
 def _env_sizes(env_factory: EnvFactory, seed: int) -> tuple[int, int]:
@@ -185,13 +225,17 @@ class _Session:
                 time.sleep(_POLL_S)
             gstep = self._global_step()
             self._check_finite(gstep)
-            self.stats.final_report(gstep)
+            with self._writing(self.config.out_dir / output_files.PROGRESS):
+                self.stats.final_report(gstep)
             # also when the periodic checkpoint already took this step: rollouts that ended
             # just before the budget may have been reported after it
             if self._counts(gstep) != self.last_saved or not self.ckpt_path.exists():
                 self._save(gstep)
         except KeyboardInterrupt:
             self._save_on_stop("interrupted")
+            raise
+        except _WriteFailed:  # the folder cannot take more: keep the checkpoint on disk
+            self.pool.shutdown(timeout_s=5.0)
             raise
         except TrainingError:
             self._save_on_stop("stopped by the error below")
@@ -216,7 +260,9 @@ class _Session:
             self.last_finite_check = now
         # the row at the budget waits for final_report: the workers' last rollouts may
         # still be on their way when the step counter reaches it
-        if self.stats.maybe_report(min(gstep, cfg.steps - 1)) and self.stats.last_row is not None:
+        with self._writing(cfg.out_dir / output_files.PROGRESS):
+            reported = self.stats.maybe_report(min(gstep, cfg.steps - 1))
+        if reported and self.stats.last_row is not None:
             row = self.stats.last_row
             bar.set_postfix(ret=row.mean_return, col_1000s=row.collisions_per_1000s, refresh=False)
         if gstep >= self.next_ckpt:
@@ -232,7 +278,8 @@ class _Session:
 
     def _handle(self, msg: Message) -> None:
         if isinstance(msg, EpisodeRecord):
-            self.stats.episode(msg)
+            with self._writing(self.config.out_dir / output_files.EPISODES):
+                self.stats.episode(msg)
         elif isinstance(msg, RolloutDone):
             self.stats.add_sim_time(msg.sim_time_s)
         elif isinstance(msg, WorkerExit) and msg.peak_rss_kb >= 0:
@@ -268,18 +315,25 @@ class _Session:
         r = self.stats
         return gstep, r.episodes, r.collisions, r.sim_time_s
 
+    def _writing(self, path: Path) -> Any:
+        """:func:`_writing` for a write of this session (the checkpoint's step on disk)."""
+        return _writing(path, self.ckpt_path, self.last_saved[0])
+
     def _save(self, gstep: int) -> None:
         progress = Progress(*self._counts(gstep), self._wall_time())
         try:
-            save_checkpoint(
-                self.ckpt_path,
-                self.shared,
-                self.config.agent,
-                *self.sizes,
-                progress=progress,
-                seed=self.config.seed,
-                worker_launches=tuple(self.pool.launches),
-            )
+            with self._writing(self.ckpt_path):
+                save_checkpoint(
+                    self.ckpt_path,
+                    self.shared,
+                    self.config.agent,
+                    *self.sizes,
+                    progress=progress,
+                    seed=self.config.seed,
+                    worker_launches=tuple(self.pool.launches),
+                )
+        except _WriteFailed:
+            raise
         except TrainingError:
             self._check_finite(gstep)  # turned non-finite since the last check: say so
             raise
@@ -301,6 +355,7 @@ class _Session:
             out_dir=self.config.out_dir,
             checkpoint=self.ckpt_path,
             global_step=gstep,
+            session_steps=session_steps,
             episodes=r.episodes,
             sim_time_s=r.sim_time_s,
             wall_time_s=self._wall_time(),
@@ -311,15 +366,17 @@ class _Session:
             worker_peak_rss_mb=tuple(kb / 1024.0 for kb in self.peak_rss_kb),
         )
         if self.config.progress:
-            print(_summary_line(summary, session_steps), flush=True)
+            print(summary_line(summary), flush=True)
         return summary
 
 
-def _summary_line(s: TrainSummary, session_steps: int) -> str:
+def summary_line(s: TrainSummary) -> str:
+    """The one-line summary of a run (printed after the progress bar, and by ``train
+    --no-progress``)."""
     ret = "n/a" if s.mean_return is None else f"{s.mean_return:.2f}"
     col = "n/a" if s.collisions_per_1000s is None else f"{s.collisions_per_1000s:.2f}"
     return (
-        f"a3c: {s.global_step} global steps ({session_steps} this session, "
+        f"a3c: {s.global_step} global steps ({s.session_steps} this session, "
         f"{s.steps_per_s:.0f} steps/s), {s.episodes} episodes, {s.sim_time_s:.0f} s "
         f"simulated, mean return {ret}, {col} collisions/1000 s, {s.worker_restarts} "
         f"worker restarts; checkpoint {s.checkpoint}"

@@ -9,7 +9,11 @@ from __future__ import annotations
 
 import argparse
 import math
-from collections.abc import Callable
+import os
+import secrets
+import shutil
+from collections.abc import Callable, Iterator
+from contextlib import contextmanager
 from pathlib import Path
 from typing import Any
 
@@ -21,13 +25,14 @@ from sumo_rl_drive import output_files
 from sumo_rl_drive.a3c.checkpoint import Checkpoint, load_policy
 from sumo_rl_drive.env.highway import HighwayCruiseEnv
 from sumo_rl_drive.env.settings import EgoDriver
-from sumo_rl_drive.errors import ConfigError
+from sumo_rl_drive.errors import ConfigError, SumoRlDriveError
 from sumo_rl_drive.evaluation.metrics import METRIC_COLUMNS, episode_metrics
 from sumo_rl_drive.policies.guard import CutInGuard
 from sumo_rl_drive.policies.keep_lane import LaneKeepingDriver
 from sumo_rl_drive.policies.trained import policy_env
 from sumo_rl_drive.report.csv_log import CsvLog
 from sumo_rl_drive.scenario import load_scenario
+from sumo_rl_drive.seeds import check_seed
 from sumo_rl_drive.sim.cars import centre_of
 from sumo_rl_drive.units import KMH_PER_MS
 
@@ -84,11 +89,18 @@ def evaluate(
     ``length_s`` replaces the scenario's episode length (e.g. many short episodes to
     measure how policies handle the starts). ``guard`` puts a :class:`CutInGuard` between
     the policy and the env; the tables then name the policy ``POLICY+guard``.
+
+    The files are written into a temporary folder beside ``out_dir`` and replace the
+    previous evaluation's (:data:`~sumo_rl_drive.output_files.EVALUATION_OUTPUTS` and
+    ``evaluation.yaml``) only once all of them are complete: a failed evaluation leaves
+    the folder as it was.
     """
     if episodes < 1:
         raise ConfigError(f"--episodes: {episodes} must be >= 1")
+    check_seed(seed, "--seed", last=seed + episodes - 1)
     if guard and policy == "sumo":
         raise ConfigError("--guard: SUMO drives the ego itself with --policy sumo")
+    output_files.check_output_dir(out_dir, "--out", create=False)
     sc = load_scenario(scenario_file)
     if length_s is not None:
         if not (math.isfinite(length_s) and sc.episode.step_length_s <= length_s <= 1e6):
@@ -101,43 +113,108 @@ def evaluate(
     label = f"{policy}+guard" if guard else policy
     driver: EgoDriver = "sumo" if policy == "sumo" else "policy"
     env = policy_env(ckpt, sc, driver) if ckpt else HighwayCruiseEnv(sc, ego_driver=driver)
-    out_dir.mkdir(parents=True, exist_ok=True)
-    for name in output_files.EVALUATION_OUTPUTS:
-        (out_dir / name).unlink(missing_ok=True)  # a new evaluation replaces the old one
     rows = []
     try:
-        with (
-            CsvLog(out_dir / output_files.EVALUATION, EVALUATION_COLUMNS) as ev_log,
-            CsvLog(out_dir / output_files.TRAJECTORY, TRAJECTORY_COLUMNS) as traj_log,
-        ):
-            for k in range(episodes):
-                if policy == "random":  # episode k's actions depend only on seed + k
-                    act, _ = make_actor(policy, None, seed + k)
-                ego, cars = _run_episode(env, _guarded(act, cut_in_guard), seed + k, k, traj_log)
-                row = {"policy": label, "episode": k, "seed": seed + k}
-                row.update(episode_metrics(ego, cars, env.dt, env.geometry.length))
-                ev_log.write(row)
-                rows.append(row)
+        with _replacing(out_dir) as new_dir:
+            with (
+                CsvLog(new_dir / output_files.EVALUATION, EVALUATION_COLUMNS) as ev_log,
+                CsvLog(new_dir / output_files.TRAJECTORY, TRAJECTORY_COLUMNS) as traj_log,
+            ):
+                for k in range(episodes):
+                    if policy == "random":  # episode k's actions depend only on seed + k
+                        act, _ = make_actor(policy, None, seed + k)
+                    guarded = _guarded(act, cut_in_guard)
+                    ego, cars = _run_episode(env, guarded, seed + k, k, traj_log)
+                    row = {"policy": label, "episode": k, "seed": seed + k}
+                    row.update(episode_metrics(ego, cars, env.dt, env.geometry.length))
+                    ev_log.write(row)
+                    rows.append(row)
+            meta = {
+                "policy": label,
+                "guard_override_steps": cut_in_guard.overrides if cut_in_guard else None,
+                "checkpoint": checkpoint,
+                "action_frame": env.action_frame,
+                "scenario": str(Path(scenario_file).resolve()),
+                "network": str(sc.network_path),
+                "ring_length_m": env.geometry.length,
+                "episodes": episodes,
+                "episode_length_s": sc.episode.length_s,
+                "seed": seed,
+            }
+            (new_dir / output_files.EVALUATION_META).write_text(
+                yaml.safe_dump(meta, sort_keys=False), encoding="utf-8"
+            )
+            table = pd.DataFrame(rows, columns=EVALUATION_COLUMNS)
+            summarize(table).to_csv(new_dir / output_files.SUMMARY, index=False)
     finally:
         env.close()
-    meta = {
-        "policy": label,
-        "guard_override_steps": cut_in_guard.overrides if cut_in_guard else None,
-        "checkpoint": checkpoint,
-        "action_frame": env.action_frame,
-        "scenario": str(Path(scenario_file).resolve()),
-        "network": str(sc.network_path),
-        "ring_length_m": env.geometry.length,
-        "episodes": episodes,
-        "episode_length_s": sc.episode.length_s,
-        "seed": seed,
-    }
-    (out_dir / output_files.EVALUATION_META).write_text(
-        yaml.safe_dump(meta, sort_keys=False), encoding="utf-8"
-    )
-    table = pd.DataFrame(rows, columns=EVALUATION_COLUMNS)
-    summarize(table).to_csv(out_dir / output_files.SUMMARY, index=False)
     return table
+
+
+REPLACED = (*output_files.EVALUATION_OUTPUTS, output_files.EVALUATION_META)
+"""What a new evaluation replaces in its folder: its files and the old report's PNGs."""
+
+
+@contextmanager
+def _replacing(out_dir: Path) -> Iterator[Path]:
+    """A new, empty temporary folder beside ``out_dir`` to write an evaluation into; when
+    the block succeeds, its files replace :data:`REPLACED` in ``out_dir`` (created if
+    missing). The temporary folder is removed in any case."""
+    target = out_dir.absolute()
+    base = target.parent
+    while not base.exists():  # the nearest existing parent: same file system as the target
+        base = base.parent
+    tag = f"{os.getpid()}-{secrets.token_hex(4)}"
+    tmp = base / f".{target.name}.evaluate-{tag}"
+    try:
+        try:
+            tmp.mkdir()
+        except OSError:
+            if not target.is_dir():
+                raise
+            tmp = target / f".evaluate-{tag}"  # the parent is read-only, the folder is not
+            tmp.mkdir()
+        yield tmp
+        _swap_in(tmp, target)
+    except OSError as exc:  # e.g. the disk filled up: one line, the old files stay
+        where = f"{exc.filename}: " if exc.filename else ""
+        raise SumoRlDriveError(
+            f"--out: {out_dir}: evaluation not written ({where}{output_files.os_reason(exc)}); "
+            "the folder is as it was"
+        ) from exc
+    finally:
+        shutil.rmtree(tmp, ignore_errors=True)
+
+
+def _swap_in(tmp: Path, target: Path) -> None:
+    """Move the files of ``tmp`` into ``target``: the old ones of :data:`REPLACED` first
+    move aside (and back if a move fails), then the new ones in, then the old are deleted."""
+    if not target.exists():
+        target.parent.mkdir(parents=True, exist_ok=True)
+        try:
+            tmp.rename(target)  # the folder appears whole
+            return
+        except OSError:
+            if not target.is_dir():  # else someone created it meanwhile: swap the files
+                raise
+    new = [name for name in REPLACED if (tmp / name).exists()]
+    old_dir = tmp / ".old"
+    old_dir.mkdir()
+    old = [name for name in REPLACED if (target / name).exists()]
+    moved_in: list[str] = []
+    try:
+        for name in old:
+            os.replace(target / name, old_dir / name)
+        for name in new:
+            os.replace(tmp / name, target / name)
+            moved_in.append(name)
+    except OSError:
+        for name in moved_in:
+            (target / name).unlink(missing_ok=True)
+        for name in old:
+            if (old_dir / name).exists():
+                os.replace(old_dir / name, target / name)
+        raise
 
 
 def _guarded(act: ActFn, guard: CutInGuard | None) -> ActFn:

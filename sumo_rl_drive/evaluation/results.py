@@ -19,6 +19,7 @@ from sumo_rl_drive import output_files
 from sumo_rl_drive.errors import ConfigError
 from sumo_rl_drive.evaluation.evaluate import evaluate
 from sumo_rl_drive.scenario import load_scenario
+from sumo_rl_drive.seeds import check_seed
 
 RESULT_SCENARIOS = tuple(
     f"routes/{name}.yaml"
@@ -72,8 +73,11 @@ def run_results(
     ``checkpoint``. ``length_s`` replaces the scenarios' episode length. ``done(scenario,
     policy, folder)`` is called after each evaluation. Every scenario file is loaded
     before the first evaluation starts, so a bad one stops the run before anything is
-    written.
+    written; so are the seeds and every output folder.
     """
+    if episodes < 1:
+        raise ConfigError(f"--episodes: {episodes} must be >= 1")
+    check_seed(seed, "--seed", last=seed + episodes - 1)
     unknown = [p for p in policies if p not in RESULT_POLICIES]
     if unknown:
         raise ConfigError(
@@ -95,6 +99,10 @@ def run_results(
             )
         names[name] = file
         load_scenario(file)
+    output_files.check_output_dir(out, "--out", create=False)
+    for name in names:
+        for label in chosen:
+            output_files.check_output_dir(out / name / policy_folder(label), "--out", create=False)
     folders = []
     for name, file in names.items():
         for label in chosen:
@@ -120,7 +128,9 @@ def results_table(root: Path) -> str:
     """The markdown table of every ``root/<scenario>/<folder>/summary.csv`` (no final
     newline): one row per summary, sorted by scenario and folder, ``mean ± std`` per
     column (``–`` where the metric never occurred, e.g. no lane change)."""
-    summaries = sorted(root.glob(SUMMARY_GLOB))
+    summaries = sorted(  # not the hidden temporary folders of a running (or killed) evaluate
+        p for p in root.glob(SUMMARY_GLOB) if not p.parent.name.startswith(".")
+    )
     if not summaries:
         raise ConfigError(f"{root}: no evaluation summaries ({SUMMARY_GLOB})")
     lines = [

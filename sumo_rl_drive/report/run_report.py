@@ -15,6 +15,7 @@ def write_report(run_dir: Path) -> list[Path]:
     """Training plots (return, collisions per 1000 s) and/or evaluation plots."""
     if not run_dir.is_dir():
         raise ConfigError(f"{run_dir}: no such folder")
+    output_files.check_output_dir(run_dir, "report", create=False)  # the PNGs go there
     written: list[Path] = []
     training = (run_dir / output_files.PROGRESS).exists() or (
         run_dir / output_files.EPISODES

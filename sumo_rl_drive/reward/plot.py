@@ -14,6 +14,7 @@ from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 
 from sumo_rl_drive.atomic import atomic_open
+from sumo_rl_drive.output_files import check_output_file
 from sumo_rl_drive.reward.functions import FUNCTIONS
 from sumo_rl_drive.reward.items import ITEMS
 from sumo_rl_drive.reward.spec import RewardSpec, RewardTerm
@@ -91,9 +92,9 @@ def plot_reward(spec: RewardSpec, out: Path) -> Path:
     """Draw every term of ``spec`` (and the risk heat map if it has a risk term) to ``out``.
 
     The PNG is written atomically (temp file in the same directory, then ``os.replace``).
-    Returns ``out``.
+    Returns ``out``. ``out`` is checked first (one-line :class:`ConfigError`).
     """
-    out = Path(out)
+    out = check_output_file(out, "--out")
     risk_terms = [(k, t) for k, t in enumerate(spec.terms) if t.item == "risk"]
     n = len(spec.terms) + (1 if risk_terms else 0)
     ncols = min(3, n)

@@ -20,6 +20,7 @@ from xml.sax.saxutils import quoteattr
 
 from sumo_rl_drive.atomic import atomic_write_text
 from sumo_rl_drive.errors import ConfigError, SimulationError
+from sumo_rl_drive.output_files import check_output_dir
 from sumo_rl_drive.units import KMH_PER_MS
 
 DrivingSide = Literal["left", "right"]
@@ -121,7 +122,11 @@ def write_sources(spec: RingSpec, out_dir: Path) -> tuple[Path, Path]:
 
 
 def build_network(spec: RingSpec, side: DrivingSide, out_dir: Path) -> Path:
-    """Write the sources and run ``netconvert``; returns the built ``.net.xml``."""
+    """Write the sources and run ``netconvert``; returns the built ``.net.xml``.
+
+    The output folder is checked first (one-line :class:`ConfigError`).
+    """
+    check_output_dir(out_dir, "--out", create=False)
     nod, edg = write_sources(spec, out_dir)
     out = out_dir / net_filename(spec, side)
     tmp = out.with_suffix(".tmp.xml")

@@ -8,7 +8,9 @@ from pathlib import Path
 
 import numpy as np
 
+from sumo_rl_drive.output_files import check_output_dir
 from sumo_rl_drive.scenario import load_scenario
+from sumo_rl_drive.seeds import check_seed
 from sumo_rl_drive.sim.road import RoadGeometry
 from sumo_rl_drive.sim.routes import plan_traffic, write_route_file, write_sumocfg
 
@@ -16,9 +18,12 @@ from sumo_rl_drive.sim.routes import plan_traffic, write_route_file, write_sumoc
 def build_scenario_files(scenario_file: Path, out_dir: Path, seed: int | None = None) -> list[Path]:
     """Write ``NAME.net.xml``, ``NAME.rou.xml`` and ``NAME.sumocfg`` into ``out_dir``.
 
-    The scenario is validated first and the files are written to a temporary folder and
-    moved in whole, so a bad scenario writes nothing.
+    The seed, the output folder and the scenario are checked first and the files are
+    written to a temporary folder and moved in whole, so a bad input writes nothing.
     """
+    if seed is not None:
+        check_seed(seed, "--seed")
+    check_output_dir(out_dir, "--out", create=False)
     sc = load_scenario(scenario_file)
     geometry = RoadGeometry.from_net_file(sc.network_path)
     plan = plan_traffic(

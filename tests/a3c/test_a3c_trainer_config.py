@@ -57,7 +57,7 @@ def test_bad_train_config(tmp_path: Path, field: str, value: object) -> None:
 
 def test_fresh_run_refuses_a_directory_that_holds_a_run(tmp_path: Path) -> None:
     _checkpoint(tmp_path, AGENT)
-    with pytest.raises(ConfigError, match="resume=True"):
+    with pytest.raises(ConfigError, match="pass --resume"):
         train(_config(tmp_path))
 
 

@@ -6,6 +6,10 @@ Update rule (non-centred, no momentum, no weight decay), identical to
     square_avg <- alpha * square_avg + (1 - alpha) * g^2
     param      <- param - lr * g / (sqrt(square_avg) + eps)
 
+It does not check its results: the workers apply only finite gradients (the A3C update
+checks their norm), for which every step stays finite, and the trainer checks the shared
+weights every second and never saves non-finite ones.
+
 The state (``square_avg`` per parameter and a ``step`` count) is created as tensors in
 ``__init__`` and moved to shared memory by :meth:`SharedRMSprop.share_memory`, which the
 trainer calls before any worker starts; every worker then steps the same statistics. The
@@ -102,12 +106,4 @@ class SharedRMSprop(torch.optim.Optimizer):
                 square_avg.mul_(alpha).addcmul_(grad, grad, value=1.0 - alpha)
                 avg = square_avg.sqrt().add_(eps)
                 p.addcdiv_(grad, avg, value=-lr)
-                if not bool(torch.isfinite(p.detach().clone()).all()):  # see all_finite
-                    raise FloatingPointError(
-                        f"SharedRMSprop: parameter of shape {tuple(p.shape)} became non-finite; "
-                        f"grad finite {bool(torch.isfinite(grad).all())}, max |grad| "
-                        f"{float(grad.abs().max()):.3g}, square_avg min "
-                        f"{float(square_avg.min()):.3g} max {float(square_avg.max()):.3g}, "
-                        f"step {float(state['step'])}"
-                    )
         return loss

@@ -8,6 +8,7 @@ finite is skipped and its rollout saved for inspection.
 
 from __future__ import annotations
 
+import math
 import os
 import sys
 import tempfile
@@ -40,9 +41,14 @@ def copy_grads_to_shared(local: nn.Module, shared: nn.Module) -> None:
             sp.grad.copy_(lp.grad)
 
 
+@torch.no_grad()
 def sync_local(local: nn.Module, shared: nn.Module) -> None:
-    """Copy the shared weights into the local network."""
-    local.load_state_dict(shared.state_dict())
+    """Copy the shared weights (and buffers: observation statistics) into the local
+    network, in place, so views of the local tensors (the acting path's) stay valid."""
+    for lp, sp in zip(local.parameters(), shared.parameters(), strict=True):
+        lp.copy_(sp)
+    for lb, sb in zip(local.buffers(), shared.buffers(), strict=True):
+        lb.copy_(sb)
 
 
 def apply_gradients(
@@ -59,13 +65,12 @@ def apply_gradients(
     optimizer.step()
 
 
-def _finite_update(policy_loss: torch.Tensor, value_loss: torch.Tensor, *models: nn.Module) -> bool:
-    """Whether the losses and every gradient are finite (else the update is skipped)."""
-    if not (torch.isfinite(policy_loss) and torch.isfinite(value_loss)):
-        return False
-    return all(
-        p.grad is None or bool(torch.isfinite(p.grad).all()) for m in models for p in m.parameters()
-    )
+def grad_norm(model: nn.Module, max_norm: float | None) -> float:
+    """The total L2 norm of ``model``'s gradients, before clipping them to ``max_norm`` in
+    place (if set). Non-finite exactly when some gradient element is (the check that an
+    update is safe to apply, one reduction instead of one per tensor)."""
+    limit = math.inf if max_norm is None else max_norm  # inf: the gradients times 1.0
+    return float(nn.utils.clip_grad_norm_(model.parameters(), limit))
 
 
 _DUMPS_PER_PROCESS = 3  # rollouts saved for inspection; later skips are only counted
@@ -116,6 +121,8 @@ class UpdateStats(NamedTuple):
     policy_loss: float
     value_loss: float
     entropy: float
+    actor_grad_norm: float = math.nan  # before clipping
+    critic_grad_norm: float = math.nan
 
 
 def a3c_update(
@@ -151,9 +158,12 @@ def a3c_update(
     critic.zero_grad()
     policy_loss.backward()
     value_loss.backward()
-    if not _finite_update(policy_loss, value_loss, actor, critic):
+    norms = (grad_norm(actor, agent.max_grad_norm), grad_norm(critic, agent.max_grad_norm))
+    if not all(math.isfinite(x) for x in (policy_loss.item(), value_loss.item(), *norms)):
         _dump_rollout(obs, actions, rewards, bootstrap, actor, critic)
-        return UpdateStats(float("nan"), float("nan"), float("nan"))
-    apply_gradients(actor, shared.actor, shared.actor_opt, agent.max_grad_norm, handoff)
-    apply_gradients(critic, shared.critic, shared.critic_opt, agent.max_grad_norm, handoff)
-    return UpdateStats(policy_loss.item(), value_loss.item(), entropy.detach().mean().item())
+        return UpdateStats(math.nan, math.nan, math.nan, *norms)
+    apply_gradients(actor, shared.actor, shared.actor_opt, None, handoff)  # clipped above
+    apply_gradients(critic, shared.critic, shared.critic_opt, None, handoff)
+    return UpdateStats(
+        policy_loss.item(), value_loss.item(), entropy.detach().mean().item(), *norms
+    )

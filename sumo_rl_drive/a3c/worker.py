@@ -21,6 +21,7 @@ import gymnasium
 import numpy as np
 import torch
 
+from sumo_rl_drive.a3c.acting import ActingView
 from sumo_rl_drive.a3c.config import AgentConfig
 from sumo_rl_drive.a3c.episodes import EnvContractError, EpisodeTracker
 from sumo_rl_drive.a3c.messages import RolloutDone, WorkerExit, WorkerFailed
@@ -151,6 +152,7 @@ def _train_loop(
     torch.manual_seed(spec.seed)
     noise = torch.Generator().manual_seed(spec.seed)
     actor, critic = build_models(spec.obs_size, spec.action_size, agent)
+    act = ActingView(actor)
     env = spec.env_factory(spec.seed)
     try:
         low, high = _check_spaces(env, spec)
@@ -168,8 +170,9 @@ def _train_loop(
         while budget_left and not stop.value and os.getppid() == trainer_pid:
             sync_local(actor, shared.actor)
             sync_local(critic, shared.critic)
-            obs_list: list[torch.Tensor] = []
-            act_list: list[torch.Tensor] = []
+            act.refresh()
+            obs_list: list[np.ndarray] = []
+            act_list: list[np.ndarray] = []
             rewards: list[float] = []
             sim_dt, terminated, ended = 0.0, False, False
             for _ in range(agent.t_max):
@@ -177,15 +180,14 @@ def _train_loop(
                 if gstep is None:
                     budget_left = False
                     break
-                obs_t = torch.as_tensor(obs, dtype=torch.float32)
-                with torch.no_grad():
-                    mean, var = actor(obs_t)
-                    raw = mean + var.sqrt() * torch.randn(mean.shape, generator=noise)
-                action = np.clip(raw.numpy(), low, high)
-                obs, reward, terminated, truncated, info = env.step(action)
+                obs_now = np.asarray(obs, dtype=np.float32)
+                mean, var = act(obs_now)
+                z = torch.randn(mean.shape, generator=noise).numpy()
+                raw = mean + np.sqrt(var) * z  # the sample; the env gets it clipped
+                obs, reward, terminated, truncated, info = env.step(np.clip(raw, low, high))
                 if not (np.all(np.isfinite(obs)) and math.isfinite(float(reward))):
                     raise EnvContractError(f"env returned a non-finite obs or reward {reward!r}")
-                obs_list.append(obs_t)
+                obs_list.append(obs_now)
                 act_list.append(raw)
                 rewards.append(float(reward))
                 sim_dt += episode.add(float(reward), info)
@@ -196,13 +198,13 @@ def _train_loop(
             if rewards:
                 with torch.no_grad():
                     v_last = float(critic(torch.as_tensor(obs, dtype=torch.float32)))
-                batch = torch.stack(obs_list)
+                batch = torch.from_numpy(np.stack(obs_list))
                 for net in (shared.actor, shared.critic):
                     if net.obs_norm is not None:  # for the next rollouts; this one keeps its own
                         net.obs_norm.update(batch)
                 a3c_update(
                     batch,
-                    torch.stack(act_list),
+                    torch.from_numpy(np.stack(act_list)),
                     rewards,
                     bootstrap_value(bool(terminated), v_last),
                     actor,

@@ -17,6 +17,7 @@ CONFIG = "config.yaml"  # the resolved scenario, reward, agent, run settings and
 CHECKPOINT = "checkpoint.pt"  # weights, optimizer statistics, counters (a3c/checkpoint.py)
 EPISODES = "episodes.csv"  # one row per finished episode
 PROGRESS = "progress.csv"  # one row per report window
+LEARNER = "learner.csv"  # one row per report window: losses, entropy, values, grad norms
 LOCK = ".lock"  # held (flock) by the trainer using the folder; holds its pid; removed on exit
 RETURN_PNG = "return.png"  # `report DIR`: episode return over the global step
 COLLISIONS_PNG = "collisions.png"  # `report DIR`: collisions per 1000 s simulated

@@ -5,14 +5,17 @@ from __future__ import annotations
 from typing import NamedTuple
 
 from sumo_rl_drive.a3c.episodes import EpisodeRecord
+from sumo_rl_drive.a3c.update import UpdateStats
 
 
 class RolloutDone(NamedTuple):
-    """A worker applied one update: ``steps`` env steps covering ``sim_time_s`` [s]."""
+    """A worker applied one update: ``steps`` env steps covering ``sim_time_s`` [s], and
+    the update's statistics (skipped: non-finite losses)."""
 
     slot: int
     steps: int
     sim_time_s: float
+    update: UpdateStats | None = None
 
 
 class WorkerExit(NamedTuple):

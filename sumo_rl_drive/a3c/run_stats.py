@@ -1,20 +1,24 @@
-"""The statistics of a training run, and the two CSVs they go to.
+"""The statistics of a training run, and the CSVs they go to.
 
 :class:`RunStatistics` numbers the workers' finished episodes into ``episodes.csv`` and
-writes one ``progress.csv`` row per report window (:class:`ProgressRow`); it keeps the
-run's cumulative counts, the window's returns and collisions, and the last 100 returns.
+writes, per report window, one ``progress.csv`` row (:class:`ProgressRow`: returns,
+collisions, speed of the run) and one ``learner.csv`` row (:class:`LearnerRow`: the
+updates' losses, entropy, value estimates and gradient norms); it keeps the run's
+cumulative counts, the window's figures and the last 100 returns.
 """
 
 from __future__ import annotations
 
 import dataclasses
-from collections import deque
+import math
+from collections import defaultdict, deque
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 
 from sumo_rl_drive import output_files
 from sumo_rl_drive.a3c.episodes import EPISODE_COLUMNS, EpisodeRecord
+from sumo_rl_drive.a3c.update import UpdateStats
 from sumo_rl_drive.report.csv_log import CsvLog
 
 
@@ -36,6 +40,30 @@ class ProgressRow:
 
 PROGRESS_COLUMNS: tuple[str, ...] = tuple(f.name for f in dataclasses.fields(ProgressRow))
 """``progress.csv``'s columns: :class:`ProgressRow`'s fields."""
+
+
+@dataclass(frozen=True)
+class LearnerRow:
+    """One row of ``learner.csv``: the window's updates, means over those applied."""
+
+    global_step: int
+    updates: int  # updates the workers made in the window, skipped ones included
+    skipped_fraction: float | None  # share skipped as non-finite (None: no update)
+    policy_loss: float | None  # per env step of the rollout
+    value_loss: float | None  # per env step of the rollout
+    entropy: float | None  # of the policy, per step [nats]
+    value_mean: float | None  # the critic's V(s) over the rollouts' states
+    actor_grad_norm: float | None  # before clipping
+    critic_grad_norm: float | None
+    wall_time_s: float
+
+    def row(self) -> dict[str, object]:
+        return dataclasses.asdict(self)
+
+
+LEARNER_COLUMNS: tuple[str, ...] = tuple(f.name for f in dataclasses.fields(LearnerRow))
+"""``learner.csv``'s columns: :class:`LearnerRow`'s fields."""
+_LEARNER_MEANS = LEARNER_COLUMNS[3:-1]
 
 
 class RunStatistics:
@@ -74,6 +102,8 @@ class RunStatistics:
         self._window = _Window(global_step, wall_clock())
         self._episodes_log = CsvLog(out / output_files.EPISODES, EPISODE_COLUMNS)
         self._progress_log = CsvLog(out / output_files.PROGRESS, PROGRESS_COLUMNS)
+        self._learner_log = CsvLog(out / output_files.LEARNER, LEARNER_COLUMNS)
+        self.last_learner_row: LearnerRow | None = None
 
     def episode(self, record: EpisodeRecord) -> None:
         """Number a finished episode and write its row."""
@@ -88,6 +118,27 @@ class RunStatistics:
         """Count simulated time covered by the workers' steps [s]."""
         self.sim_time_s += seconds
         self._window.sim_time_s += seconds
+
+    def add_rollout(self, steps: int, sim_time_s: float, update: UpdateStats | None) -> None:
+        """Count a worker's rollout of ``steps`` env steps and its update's statistics."""
+        self.add_sim_time(sim_time_s)
+        if update is None:
+            return
+        w = self._window
+        w.updates += 1
+        if not math.isfinite(update.policy_loss):
+            w.skipped += 1
+            return
+        values = (
+            update.policy_loss / steps,
+            update.value_loss / steps,
+            update.entropy,
+            update.value_mean,
+            update.actor_grad_norm,
+            update.critic_grad_norm,
+        )
+        for name, value in zip(_LEARNER_MEANS, values, strict=True):
+            w.sums[name] += value
 
     def maybe_report(self, global_step: int) -> bool:
         """Write a progress row if ``global_step`` reached the next multiple of report_every."""
@@ -116,6 +167,16 @@ class RunStatistics:
             wall_time_s=round(wall, 3),
         )
         self._progress_log.write(self.last_row.row())
+        applied = w.updates - w.skipped
+        means = {k: (w.sums[k] / applied if applied else None) for k in _LEARNER_MEANS}
+        self.last_learner_row = LearnerRow(
+            global_step=row_step,
+            updates=w.updates,
+            skipped_fraction=w.skipped / w.updates if w.updates else None,
+            wall_time_s=round(wall, 3),
+            **means,
+        )
+        self._learner_log.write(self.last_learner_row.row())
         self._window = _Window(global_step, wall)
 
     def recent_mean_return(self) -> float | None:
@@ -127,9 +188,10 @@ class RunStatistics:
         return _rate(self.collisions, self.sim_time_s)
 
     def close(self) -> None:
-        """Close both files (idempotent)."""
+        """Close the files (idempotent)."""
         self._episodes_log.close()
         self._progress_log.close()
+        self._learner_log.close()
 
 
 @dataclass
@@ -139,6 +201,9 @@ class _Window:
     returns: list[float] = field(default_factory=list)
     collisions: int = 0
     sim_time_s: float = 0.0
+    updates: int = 0
+    skipped: int = 0
+    sums: defaultdict[str, float] = field(default_factory=lambda: defaultdict(float))
 
 
 def _rate(collisions: int, sim_time_s: float) -> float | None:

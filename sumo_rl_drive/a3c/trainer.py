@@ -281,7 +281,7 @@ class _Session:
             with self._writing(self.config.out_dir / output_files.EPISODES):
                 self.stats.episode(msg)
         elif isinstance(msg, RolloutDone):
-            self.stats.add_sim_time(msg.sim_time_s)
+            self.stats.add_rollout(msg.steps, msg.sim_time_s, msg.update)
         elif isinstance(msg, WorkerExit) and msg.peak_rss_kb >= 0:
             self.peak_rss_kb.append(msg.peak_rss_kb)
 

@@ -116,13 +116,15 @@ def _dump_rollout(
 
 
 class UpdateStats(NamedTuple):
-    """Losses of one update (sums over the rollout's steps)."""
+    """Losses of one update (sums over the rollout's steps; NaN when it was skipped as
+    non-finite), the mean entropy per step, gradient norms and the mean value estimate."""
 
     policy_loss: float
     value_loss: float
     entropy: float
     actor_grad_norm: float = math.nan  # before clipping
     critic_grad_norm: float = math.nan
+    value_mean: float = math.nan  # mean V(s) over the rollout's states
 
 
 def a3c_update(
@@ -165,5 +167,9 @@ def a3c_update(
     apply_gradients(actor, shared.actor, shared.actor_opt, None, handoff)  # clipped above
     apply_gradients(critic, shared.critic, shared.critic_opt, None, handoff)
     return UpdateStats(
-        policy_loss.item(), value_loss.item(), entropy.detach().mean().item(), *norms
+        policy_loss.item(),
+        value_loss.item(),
+        entropy.detach().mean().item(),
+        *norms,
+        values.detach().mean().item(),
     )

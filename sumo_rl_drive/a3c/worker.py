@@ -202,7 +202,7 @@ def _train_loop(
                 for net in (shared.actor, shared.critic):
                     if net.obs_norm is not None:  # for the next rollouts; this one keeps its own
                         net.obs_norm.update(batch)
-                a3c_update(
+                stats = a3c_update(
                     batch,
                     torch.from_numpy(np.stack(act_list)),
                     rewards,
@@ -212,7 +212,7 @@ def _train_loop(
                     shared,
                     agent,
                 )
-                queue.put(RolloutDone(spec.slot, len(rewards), sim_dt))
+                queue.put(RolloutDone(spec.slot, len(rewards), sim_dt, stats))
             if ended:
                 obs, _ = env.reset()
                 episode = EpisodeTracker()

@@ -8,7 +8,8 @@ from pathlib import Path
 import pytest
 
 from sumo_rl_drive.a3c.episodes import EPISODE_COLUMNS, EpisodeRecord
-from sumo_rl_drive.a3c.run_stats import PROGRESS_COLUMNS, RunStatistics
+from sumo_rl_drive.a3c.run_stats import LEARNER_COLUMNS, PROGRESS_COLUMNS, RunStatistics
+from sumo_rl_drive.a3c.update import UpdateStats
 
 
 def _rows(path: Path) -> list[dict[str, str]]:
@@ -109,3 +110,30 @@ def test_run_statistics_continues_counts_after_resume(tmp_path: Path) -> None:
     assert _rows(tmp_path / "episodes.csv")[0]["episode"] == "8"
     (row,) = _rows(tmp_path / "progress.csv")
     assert (row["global_step"], row["episodes"]) == ("210", "8")
+
+
+def test_learner_rows_average_the_applied_updates_per_step(tmp_path: Path) -> None:
+    clock = _Clock()
+    report = RunStatistics(tmp_path, 100, wall_clock=clock)
+    report.add_rollout(10, 1.0, UpdateStats(-2.0, 4.0, 1.5, 3.0, 5.0, 0.25))
+    report.add_rollout(20, 2.0, UpdateStats(-8.0, 4.0, 0.5, 1.0, 3.0, 0.75))
+    nan = float("nan")
+    report.add_rollout(5, 0.5, UpdateStats(nan, nan, nan, nan, nan))  # skipped: non-finite
+    report.add_rollout(5, 0.5, None)  # a rollout without an update's figures
+    clock.t = 1.0
+    assert report.maybe_report(100)
+    report.final_report(150)  # a window with no updates: empty means
+    report.close()
+    rows = _rows(tmp_path / "learner.csv")
+    assert list(rows[0]) == list(LEARNER_COLUMNS)
+    first, second = rows
+    assert (first["global_step"], first["updates"]) == ("100", "3")
+    assert float(first["skipped_fraction"]) == pytest.approx(1 / 3)
+    assert float(first["policy_loss"]) == pytest.approx((-0.2 - 0.4) / 2)  # per step
+    assert float(first["value_loss"]) == pytest.approx((0.4 + 0.2) / 2)
+    assert float(first["entropy"]) == pytest.approx(1.0)
+    assert float(first["actor_grad_norm"]) == pytest.approx(2.0)
+    assert float(first["critic_grad_norm"]) == pytest.approx(4.0)
+    assert float(first["value_mean"]) == pytest.approx(0.5)
+    assert second["updates"] == "0" and second["skipped_fraction"] == second["entropy"] == ""
+    assert float(_rows(tmp_path / "progress.csv")[0]["sim_time_s"]) == pytest.approx(4.0)

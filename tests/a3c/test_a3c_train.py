@@ -17,7 +17,7 @@ from sumo_rl_drive.a3c.checkpoint import all_finite, load_policy, read_checkpoin
 from sumo_rl_drive.a3c.config import AgentConfig
 from sumo_rl_drive.a3c.episodes import EPISODE_COLUMNS
 from sumo_rl_drive.a3c.networks import build_models
-from sumo_rl_drive.a3c.run_stats import PROGRESS_COLUMNS
+from sumo_rl_drive.a3c.run_stats import LEARNER_COLUMNS, PROGRESS_COLUMNS
 from sumo_rl_drive.a3c.trainer import TrainConfig, TrainerStatus, train
 from sumo_rl_drive.errors import TrainingError
 from sumo_rl_drive.report.plots import plot_training
@@ -59,6 +59,13 @@ def _check_reports(out: Path, steps: int) -> tuple[list[dict[str, str]], list[di
     walls = [float(r["wall_time_s"]) for r in progress]
     assert walls == sorted(walls)
     assert int(progress[-1]["episodes"]) == len(episodes)
+    header, learner = _csv(out / "learner.csv")
+    assert header == list(LEARNER_COLUMNS)
+    assert [int(r["global_step"]) for r in learner] == marks  # one row per progress row
+    assert all(int(r["updates"]) > 0 for r in learner)
+    for r in learner:
+        assert float(r["skipped_fraction"]) == 0.0
+        assert float(r["entropy"]) > 0 and float(r["actor_grad_norm"]) > 0
     return episodes, progress
 
 

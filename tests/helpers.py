@@ -127,3 +127,32 @@ def shared_models(agent: Any, obs_size: int, action_size: int, lr: float = 1e-3)
         SharedRMSprop(actor.parameters(), lr=lr),
         SharedRMSprop(critic.parameters(), lr=lr),
     )
+
+
+def toy_evaluator(
+    actor_state: dict[str, Any], agent: Any, obs_size: int, action_size: int
+) -> list[Any]:
+    """A periodic-evaluation evaluator on the toy env: 3 deterministic episodes."""
+    import torch
+
+    from sumo_rl_drive.a3c.checkpoint import PolicyActor
+    from sumo_rl_drive.a3c.networks import build_models
+    from sumo_rl_drive.a3c.periodic_eval import EvalResult
+
+    torch.set_num_threads(1)
+    actor, _ = build_models(obs_size, action_size, agent)
+    actor.load_state_dict(actor_state)
+    policy, env = PolicyActor(actor), ToyDriveEnv(max_steps=50)
+    returns, ends, sim = [], {"collision": 0, "offroad": 0}, 0.0
+    for k in range(3):
+        obs, _ = env.reset(seed=100 + k)
+        ret, done, info = 0.0, False, {}
+        while not done:
+            obs, reward, terminated, truncated, info = env.step(policy.act(obs))
+            ret, done = ret + reward, terminated or truncated
+        returns.append(ret)
+        sim += info["sim_time_s"]
+        for end in ends:
+            ends[end] += bool(info[end])
+    rate = 1000.0 * ends["collision"] / sim
+    return [EvalResult("toy", 3, sum(returns) / 3, ends["collision"], ends["offroad"], rate, 99.0)]

@@ -109,10 +109,29 @@ def save_checkpoint(
     Raises:
         TrainingError: the weights are not finite; nothing is written.
     """
+    payload = checkpoint_payload(
+        shared, agent, obs_size, action_size, progress, seed, worker_launches
+    )
+    if payload is None:
+        raise TrainingError(f"refusing to save non-finite weights to {path}")
+    write_payload(path, payload)
+
+
+def checkpoint_payload(
+    shared: SharedModels,
+    agent: AgentConfig,
+    obs_size: int,
+    action_size: int,
+    progress: Progress,
+    seed: int,
+    worker_launches: tuple[int, ...],
+) -> dict[str, Any] | None:
+    """What :func:`save_checkpoint` writes: copies of the shared networks and optimizer
+    statistics now, sealed with their digest; ``None`` if the weights are not finite."""
     actor = {k: v.detach().clone() for k, v in shared.actor.state_dict().items()}
     critic = {k: v.detach().clone() for k, v in shared.critic.state_dict().items()}
     if not all(bool(torch.isfinite(t).all()) for t in (*actor.values(), *critic.values())):
-        raise TrainingError(f"refusing to save non-finite weights to {path}")
+        return None
     payload = {
         "format": FORMAT,
         "agent": agent.model_dump(mode="json"),
@@ -126,6 +145,11 @@ def save_checkpoint(
         "rng": {"seed": seed, "worker_launches": list(worker_launches)},
     }
     seal(payload)
+    return payload
+
+
+def write_payload(path: Path, payload: dict[str, Any]) -> None:
+    """Write a checkpoint payload to ``path`` atomically (temp file, fsync, rename)."""
     with atomic_open(path) as f:
         torch.save(payload, f)
     _fsync_dir(path.parent)

@@ -26,6 +26,7 @@ from sumo_rl_drive import output_files
 from sumo_rl_drive.a3c.checkpoint import Checkpoint, Progress, read_checkpoint
 from sumo_rl_drive.a3c.config import AgentConfig
 from sumo_rl_drive.a3c.episodes import EPISODE_COLUMNS
+from sumo_rl_drive.a3c.periodic_eval import EVALUATION_COLUMNS
 from sumo_rl_drive.a3c.run_stats import LEARNER_COLUMNS, PROGRESS_COLUMNS
 from sumo_rl_drive.a3c.train_config import TrainConfig
 from sumo_rl_drive.errors import CheckpointError, ConfigError
@@ -174,6 +175,7 @@ def repair_reports(out: Path, progress: Progress) -> Progress:
         repair_csv(out / output_files.EPISODES, EPISODE_COLUMNS, progress.global_step)
         repair_csv(out / output_files.PROGRESS, PROGRESS_COLUMNS, progress.global_step)
         repair_csv(out / output_files.LEARNER, LEARNER_COLUMNS, progress.global_step)
+        repair_csv(out / output_files.EVALUATIONS, EVALUATION_COLUMNS, progress.global_step)
     except ValueError as exc:
         raise CheckpointError(f"cannot resume: {exc}") from exc
     last = last_value(out / output_files.EPISODES, "episode")

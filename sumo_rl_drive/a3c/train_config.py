@@ -9,6 +9,7 @@ from pathlib import Path
 from typing import Any, Literal
 
 from sumo_rl_drive.a3c.config import AgentConfig
+from sumo_rl_drive.a3c.periodic_eval import PeriodicEvaluation
 from sumo_rl_drive.a3c.worker import EnvFactory
 from sumo_rl_drive.errors import ConfigError
 from sumo_rl_drive.seeds import check_seed
@@ -72,6 +73,7 @@ class TrainConfig:
     join_timeout_s: float = 30.0  # after the budget, wait this long, then terminate [s]
     max_worker_restarts: int = 10  # replacements allowed per session before giving up
     monitor: Callable[[TrainerStatus], None] | None = None  # called every tick (~50 ms)
+    evaluation: PeriodicEvaluation | None = None  # evaluations.csv and best.pt if set
 
     def __post_init__(self) -> None:
         checks = [

@@ -31,9 +31,16 @@ from tqdm import tqdm
 
 from sumo_rl_drive import output_files
 from sumo_rl_drive.a3c import run_folder
-from sumo_rl_drive.a3c.checkpoint import Progress, all_finite, restore_shared, save_checkpoint
+from sumo_rl_drive.a3c.checkpoint import (
+    Progress,
+    all_finite,
+    checkpoint_payload,
+    restore_shared,
+    save_checkpoint,
+)
 from sumo_rl_drive.a3c.episodes import EpisodeRecord
 from sumo_rl_drive.a3c.messages import Message, RolloutDone, WorkerExit
+from sumo_rl_drive.a3c.periodic_eval import EvaluationRunner
 from sumo_rl_drive.a3c.pool import WorkerPool
 from sumo_rl_drive.a3c.run_stats import RunStatistics
 from sumo_rl_drive.a3c.shared_models import SharedModels, build_shared_models
@@ -187,6 +194,13 @@ class _Session:
             sim_time_s=start.sim_time_s,
             wall_clock=self._wall_time,
         )
+        self.evals = (
+            EvaluationRunner(
+                config.evaluation, config.out_dir, config.agent, self.sizes, start.global_step, ctx
+            )
+            if config.evaluation is not None
+            else None
+        )
         self.next_ckpt = self._next_multiple(start.global_step, config.agent.checkpoint_every)
         # what the checkpoint on disk records (global step, episodes, collisions, sim time)
         self.last_saved = (start.global_step, start.episodes, start.collisions, start.sim_time_s)
@@ -231,6 +245,9 @@ class _Session:
             # just before the budget may have been reported after it
             if self._counts(gstep) != self.last_saved or not self.ckpt_path.exists():
                 self._save(gstep)
+            if self.evals is not None:  # the final weights too, for best.pt
+                with self._writing(self.config.out_dir / output_files.EVALUATIONS):
+                    self.evals.finish(gstep, lambda: self._payload(gstep), self._wall_time)
         except KeyboardInterrupt:
             self._save_on_stop("interrupted")
             raise
@@ -243,6 +260,8 @@ class _Session:
         finally:
             self.pool.shutdown(timeout_s=cfg.join_timeout_s)
             self.stats.close()
+            if self.evals is not None:
+                self.evals.close()
             bar.close()
         return self._summary(gstep)
 
@@ -265,6 +284,10 @@ class _Session:
         if reported and self.stats.last_row is not None:
             row = self.stats.last_row
             bar.set_postfix(ret=row.mean_return, col_1000s=row.collisions_per_1000s, refresh=False)
+        if self.evals is not None:
+            with self._writing(cfg.out_dir / output_files.EVALUATIONS):
+                self.evals.poll(self._wall_time())
+                self.evals.maybe_start(gstep, lambda: self._payload(gstep))
         if gstep >= self.next_ckpt:
             self._save(gstep)
             self.next_ckpt = self._next_multiple(gstep, cfg.agent.checkpoint_every)
@@ -318,6 +341,18 @@ class _Session:
     def _writing(self, path: Path) -> Any:
         """:func:`_writing` for a write of this session (the checkpoint's step on disk)."""
         return _writing(path, self.ckpt_path, self.last_saved[0])
+
+    def _payload(self, gstep: int) -> dict[str, Any] | None:
+        """A checkpoint payload of the shared networks now (None if not finite)."""
+        progress = Progress(*self._counts(gstep), self._wall_time())
+        return checkpoint_payload(
+            self.shared,
+            self.config.agent,
+            *self.sizes,
+            progress,
+            self.config.seed,
+            tuple(self.pool.launches),
+        )
 
     def _save(self, gstep: int) -> None:
         progress = Progress(*self._counts(gstep), self._wall_time())

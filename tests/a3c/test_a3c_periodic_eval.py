@@ -1,0 +1,73 @@
+"""Periodic evaluation during training: evaluations.csv, best.pt by the documented rule,
+and both carried over a --resume (toy env, real processes)."""
+
+from __future__ import annotations
+
+import csv
+from pathlib import Path
+
+import pytest
+from helpers import make_toy_env, toy_evaluator
+
+from sumo_rl_drive.a3c.checkpoint import read_checkpoint
+from sumo_rl_drive.a3c.config import AgentConfig
+from sumo_rl_drive.a3c.periodic_eval import (
+    EVALUATION_COLUMNS,
+    EvalResult,
+    PeriodicEvaluation,
+    score,
+)
+from sumo_rl_drive.a3c.trainer import TrainConfig, train
+
+pytestmark = pytest.mark.slow
+AGENT = AgentConfig(hidden_sizes=(16,), report_every=500, checkpoint_every=1000)
+
+
+def _rows(path: Path) -> list[dict[str, str]]:
+    with open(path, newline="") as f:
+        return list(csv.DictReader(f))
+
+
+def _config(out: Path, steps: int, resume: bool = False) -> TrainConfig:
+    evaluation = PeriodicEvaluation(toy_evaluator, every=1000)
+    return TrainConfig(
+        env_factory=make_toy_env,
+        agent=AGENT,
+        out_dir=out,
+        steps=steps,
+        workers=2,
+        resume=resume,
+        evaluation=evaluation,
+    )
+
+
+def test_evaluations_and_the_best_snapshot_over_a_resume(tmp_path: Path) -> None:
+    train(_config(tmp_path, 2500))
+    rows = _rows(tmp_path / "evaluations.csv")
+    assert list(rows[0]) == list(EVALUATION_COLUMNS)
+    steps = [int(r["global_step"]) for r in rows]
+    assert steps[-1] == 2500 and steps == sorted(set(steps)) and len(steps) >= 2
+    # the first supervision tick at or past each multiple of 1000, and the final weights
+    assert all(s >= 1000 * (k + 1) for k, s in enumerate(steps[:-1]))
+    best = read_checkpoint(tmp_path / "best.pt")  # a checkpoint evaluate --checkpoint takes
+    by_step = {int(r["global_step"]): r for r in rows}
+    results = {
+        s: EvalResult(
+            "toy", 3, float(r["mean_return"]), int(r["collisions"]), int(r["offroad"]), 0.0, 99.0
+        )
+        for s, r in by_step.items()
+    }
+    winner = min(results, key=lambda s: (score([results[s]]), s))  # ties: the earlier one
+    assert best.progress.global_step == winner
+    train(_config(tmp_path, 4000, resume=True))
+    more = [int(r["global_step"]) for r in _rows(tmp_path / "evaluations.csv")]
+    assert more[: len(steps)] == steps and more[-1] == 4000
+    assert any(3000 <= s < 4000 for s in more)  # the schedule goes on after the resume
+
+
+def test_the_rule_counts_crashes_first_then_return() -> None:
+    safe_slow = EvalResult("a", 5, 100.0, 0, 0, 0.0, 80.0)
+    fast_crash = EvalResult("a", 5, 900.0, 1, 0, 1.0, 120.0)
+    offroad = EvalResult("a", 5, 900.0, 0, 1, 0.0, 120.0)
+    assert score([safe_slow]) < score([fast_crash]) == score([offroad])
+    assert score([safe_slow, EvalResult("b", 5, 300.0, 0, 0, 0.0, 80.0)]) == (0, -200.0)

@@ -23,6 +23,7 @@ BEST = "best.pt"  # the snapshot of the best evaluation so far (a3c/periodic_eva
 LOCK = ".lock"  # held (flock) by the trainer using the folder; holds its pid; removed on exit
 RETURN_PNG = "return.png"  # `report DIR`: episode return over the global step
 COLLISIONS_PNG = "collisions.png"  # `report DIR`: collisions per 1000 s simulated
+LEARNER_PNG = "learner.png"  # `report DIR`: the learner's curves from learner.csv
 
 # an evaluation folder (``evaluate --out DIR``)
 EVALUATION = "evaluation.csv"  # one row per episode: the behaviour metrics

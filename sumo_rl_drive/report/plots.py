@@ -3,6 +3,9 @@
 - ``return.png``: every episode's return over the global step at which it ended, with a
   rolling mean (window: a tenth of the episodes, between 1 and 100).
 - ``collisions.png``: collisions per 1000 s of simulated time per progress window.
+- both with the periodic evaluations' curves (``evaluations.csv``) per scenario;
+- ``learner.png``: the learner's curves (``learner.csv``): losses, entropy, value
+  estimate, gradient norms, skipped updates.
 
 Each PNG is written to a temp file in ``run_dir`` and moved into place, so a reader never
 sees half a file. A missing or empty CSV gives a plot that says so.
@@ -18,11 +21,21 @@ from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 
 from sumo_rl_drive.atomic import atomic_open
-from sumo_rl_drive.output_files import COLLISIONS_PNG, EPISODES, PROGRESS, RETURN_PNG
+from sumo_rl_drive.output_files import (
+    COLLISIONS_PNG,
+    EPISODES,
+    EVALUATIONS,
+    LEARNER,
+    LEARNER_PNG,
+    PROGRESS,
+    RETURN_PNG,
+)
 
 
 def plot_training(run_dir: str | Path) -> list[Path]:
-    """Write ``return.png`` and ``collisions.png`` into ``run_dir``; returns their paths.
+    """Write ``return.png`` and ``collisions.png`` (with the periodic evaluations' curves
+    where ``evaluations.csv`` exists) and, where ``learner.csv`` exists, ``learner.png``
+    into ``run_dir``; returns their paths.
 
     Raises:
         FileNotFoundError: ``run_dir`` is not a directory.
@@ -30,7 +43,11 @@ def plot_training(run_dir: str | Path) -> list[Path]:
     run = Path(run_dir)
     if not run.is_dir():
         raise FileNotFoundError(f"{run}: not a run directory")
-    return [_plot_returns(run), _plot_collisions(run)]
+    evals = _read(run / EVALUATIONS)
+    paths = [_plot_returns(run, evals), _plot_collisions(run, evals)]
+    if (run / LEARNER).is_file():
+        paths.append(_plot_learner(run))
+    return paths
 
 
 def _read(path: Path) -> pd.DataFrame:
@@ -43,7 +60,44 @@ def _read(path: Path) -> pd.DataFrame:
         return pd.DataFrame()
 
 
-def _plot_returns(run: Path) -> Path:
+def _plot_evaluations(ax: Axes, evals: pd.DataFrame, column: str) -> None:
+    """The periodic evaluations' ``column`` per scenario, over the global step."""
+    if not ({"global_step", "scenario", column} <= set(evals.columns) and len(evals)):
+        return
+    for k, (name, g) in enumerate(evals.groupby("scenario", sort=True)):
+        g = g.sort_values("global_step")
+        label = f"evaluation: {name} ({int(g['episodes'].iloc[-1])} episodes, new seeds)"
+        ax.plot(g["global_step"], g[column], marker="o", ms=4, color=f"C{k + 4}", label=label)
+    ax.legend(loc="best", fontsize="small")
+
+
+def _plot_learner(run: Path) -> Path:
+    df = _read(run / LEARNER)
+    fig = Figure(figsize=(11.0, 6.5), dpi=100, layout="constrained")
+    FigureCanvasAgg(fig)
+    panels = (
+        ("policy_loss", "policy loss per step"),
+        ("value_loss", "value loss per step"),
+        ("entropy", "policy entropy [nats]"),
+        ("value_mean", "mean value estimate V(s)"),
+        ("actor_grad_norm", "gradient norm before clipping"),
+        ("skipped_fraction", "updates skipped (non-finite)"),
+    )
+    for k, (column, title) in enumerate(panels):
+        ax = fig.add_subplot(2, 3, k + 1)
+        ax.grid(True, alpha=0.3)
+        if {"global_step", column} <= set(df.columns) and df[column].notna().any():
+            ax.plot(df["global_step"], df[column], marker=".", label=column.split("_")[0])
+            if column == "actor_grad_norm" and "critic_grad_norm" in df:
+                ax.plot(df["global_step"], df["critic_grad_norm"], marker=".", label="critic")
+                ax.legend(loc="best", fontsize="small")
+        else:
+            _no_data(ax)
+        ax.set(xlabel="global step", title=title)
+    return _save(fig, run / LEARNER_PNG)
+
+
+def _plot_returns(run: Path, evals: pd.DataFrame) -> Path:
     df = _read(run / EPISODES)
     fig, ax = _figure()
     if {"global_step", "return"} <= set(df.columns) and len(df):
@@ -55,18 +109,22 @@ def _plot_returns(run: Path) -> Path:
         ax.legend(loc="best")
     else:
         _no_data(ax)
+    _plot_evaluations(ax, evals, "mean_return")
     ax.set(xlabel="global step", ylabel="episode return", title="Return")
     return _save(fig, run / RETURN_PNG)
 
 
-def _plot_collisions(run: Path) -> Path:
+def _plot_collisions(run: Path, evals: pd.DataFrame) -> Path:
     df = _read(run / PROGRESS)
     fig, ax = _figure()
     if {"global_step", "collisions_per_1000s"} <= set(df.columns) and len(df):
-        ax.plot(df["global_step"], df["collisions_per_1000s"], marker=".", color="C3")
+        ax.plot(
+            df["global_step"], df["collisions_per_1000s"], marker=".", color="C3", label="training"
+        )
         ax.set_ylim(bottom=0.0)
     else:
         _no_data(ax)
+    _plot_evaluations(ax, evals, "collisions_per_1000s")
     ax.set(xlabel="global step", ylabel="collisions per 1000 s simulated", title="Collisions")
     return _save(fig, run / COLLISIONS_PNG)
 

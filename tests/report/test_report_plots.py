@@ -50,3 +50,22 @@ def test_run_without_data_still_gets_plots(tmp_path: Path) -> None:
 def test_not_a_directory(tmp_path: Path) -> None:
     with pytest.raises(FileNotFoundError):
         plot_training(tmp_path / "missing")
+
+
+def test_learner_and_evaluation_curves(tmp_path: Path) -> None:
+    from sumo_rl_drive.a3c.periodic_eval import EVALUATION_COLUMNS
+    from sumo_rl_drive.a3c.run_stats import LEARNER_COLUMNS
+
+    _write_run(tmp_path)
+    learner = [",".join(LEARNER_COLUMNS)]
+    for k in range(1, 5):
+        learner.append(f"{k * 250},{10 * k},0.0,{-0.1 * k},{1.0 / k},1.2,{5.0 * k},3.0,2.0,{k}")
+    learner.append("1250,0,,,,,,,,5.0")  # a window without updates
+    (tmp_path / "learner.csv").write_text("\n".join(learner) + "\n")
+    evals = [",".join(EVALUATION_COLUMNS)]
+    for k in range(1, 4):
+        evals.append(f"{k * 400},highway,5,{100.0 * k},{3 - k},0,{1.0 * (3 - k)},100.0,{k}")
+    (tmp_path / "evaluations.csv").write_text("\n".join(evals) + "\n")
+    paths = plot_training(tmp_path)
+    assert [p.name for p in paths] == ["return.png", "collisions.png", "learner.png"]
+    assert all(p.read_bytes()[:8] == PNG_MAGIC and p.stat().st_size > 5000 for p in paths)

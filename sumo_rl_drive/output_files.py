@@ -19,6 +19,7 @@ EPISODES = "episodes.csv"  # one row per finished episode
 PROGRESS = "progress.csv"  # one row per report window
 LEARNER = "learner.csv"  # one row per report window: losses, entropy, values, grad norms
 EVALUATIONS = "evaluations.csv"  # `train --eval-every`: one row per evaluation and scenario
+TENSORBOARD = "tensorboard"  # `train --tensorboard`: the event stream (a folder)
 BEST = "best.pt"  # the snapshot of the best evaluation so far (a3c/periodic_eval.py)
 LOCK = ".lock"  # held (flock) by the trainer using the folder; holds its pid; removed on exit
 RETURN_PNG = "return.png"  # `report DIR`: episode return over the global step

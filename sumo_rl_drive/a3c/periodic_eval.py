@@ -27,6 +27,7 @@ import torch
 from sumo_rl_drive import output_files
 from sumo_rl_drive.a3c.checkpoint import write_payload
 from sumo_rl_drive.a3c.config import AgentConfig
+from sumo_rl_drive.a3c.tensorboard import ScalarStream
 from sumo_rl_drive.report.csv_log import CsvLog
 
 
@@ -98,6 +99,7 @@ class EvaluationRunner:
         sizes: tuple[int, int],
         start_step: int,
         ctx: Any,
+        stream: ScalarStream | None = None,
     ) -> None:
         self._config, self._out, self._agent, self._sizes = config, out_dir, agent, sizes
         self._log = CsvLog(out_dir / output_files.EVALUATIONS, EVALUATION_COLUMNS)
@@ -106,6 +108,7 @@ class EvaluationRunner:
         self.last_step, self.best = _previous(out_dir / output_files.EVALUATIONS)
         self.next_step = max(start_step // config.every + 1, 1) * config.every
         self.failed = False
+        self._stream = stream
 
     def maybe_start(self, global_step: int, snapshot: Callable[[], dict[str, Any] | None]) -> None:
         """Start an evaluation of ``snapshot()`` (a checkpoint payload) if one is due."""
@@ -131,11 +134,10 @@ class EvaluationRunner:
             self.failed = True
             return
         for r in results:
-            self._log.write(
-                EvaluationRow(
-                    step, **dataclasses.asdict(r), wall_time_s=round(wall_time_s, 3)
-                ).row()
-            )
+            row = EvaluationRow(step, **dataclasses.asdict(r), wall_time_s=round(wall_time_s, 3))
+            self._log.write(row.row())
+            if self._stream is not None:
+                self._stream.write(f"eval/{r.scenario}", row.row())
         self.last_step = step
         if self.best is None or score(results) < self.best:
             self.best = score(results)

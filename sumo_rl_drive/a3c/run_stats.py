@@ -18,6 +18,7 @@ from pathlib import Path
 
 from sumo_rl_drive import output_files
 from sumo_rl_drive.a3c.episodes import EPISODE_COLUMNS, EpisodeRecord
+from sumo_rl_drive.a3c.tensorboard import ScalarStream
 from sumo_rl_drive.a3c.update import UpdateStats
 from sumo_rl_drive.report.csv_log import CsvLog
 
@@ -89,6 +90,7 @@ class RunStatistics:
         collisions: int = 0,
         sim_time_s: float = 0.0,
         wall_clock: Callable[[], float],
+        stream: ScalarStream | None = None,
     ) -> None:
         out = Path(out_dir)
         self.report_every = report_every
@@ -103,6 +105,7 @@ class RunStatistics:
         self._episodes_log = CsvLog(out / output_files.EPISODES, EPISODE_COLUMNS)
         self._progress_log = CsvLog(out / output_files.PROGRESS, PROGRESS_COLUMNS)
         self._learner_log = CsvLog(out / output_files.LEARNER, LEARNER_COLUMNS)
+        self._stream = stream
         self.last_learner_row: LearnerRow | None = None
 
     def episode(self, record: EpisodeRecord) -> None:
@@ -177,6 +180,9 @@ class RunStatistics:
             **means,
         )
         self._learner_log.write(self.last_learner_row.row())
+        if self._stream is not None:
+            self._stream.write("train", self.last_row.row())
+            self._stream.write("learner", self.last_learner_row.row())
         self._window = _Window(global_step, wall)
 
     def recent_mean_return(self) -> float | None:

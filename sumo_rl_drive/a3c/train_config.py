@@ -10,6 +10,7 @@ from typing import Any, Literal
 
 from sumo_rl_drive.a3c.config import AgentConfig
 from sumo_rl_drive.a3c.periodic_eval import PeriodicEvaluation
+from sumo_rl_drive.a3c.tensorboard import require_tensorboard
 from sumo_rl_drive.a3c.worker import EnvFactory
 from sumo_rl_drive.errors import ConfigError
 from sumo_rl_drive.seeds import check_seed
@@ -74,8 +75,11 @@ class TrainConfig:
     max_worker_restarts: int = 10  # replacements allowed per session before giving up
     monitor: Callable[[TrainerStatus], None] | None = None  # called every tick (~50 ms)
     evaluation: PeriodicEvaluation | None = None  # evaluations.csv and best.pt if set
+    tensorboard: bool = False  # also write the scalars as TensorBoard events (RUN/tensorboard)
 
     def __post_init__(self) -> None:
+        if self.tensorboard:
+            require_tensorboard()
         checks = [
             (self.steps >= 1, "steps", "an integer >= 1"),
             (self.workers >= 1, "workers", "an integer >= 1"),

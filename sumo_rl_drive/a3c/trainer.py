@@ -44,6 +44,7 @@ from sumo_rl_drive.a3c.periodic_eval import EvaluationRunner
 from sumo_rl_drive.a3c.pool import WorkerPool
 from sumo_rl_drive.a3c.run_stats import RunStatistics
 from sumo_rl_drive.a3c.shared_models import SharedModels, build_shared_models
+from sumo_rl_drive.a3c.tensorboard import ScalarStream
 from sumo_rl_drive.a3c.train_config import TrainConfig, TrainerStatus, TrainSummary
 from sumo_rl_drive.a3c.worker import EnvFactory, WorkerSpec
 from sumo_rl_drive.errors import ConfigError, TrainingError
@@ -185,6 +186,9 @@ class _Session:
             config.max_worker_restarts,
             config.join_timeout_s,
         )
+        self.stream = (
+            ScalarStream(config.out_dir, start.global_step) if config.tensorboard else None
+        )
         self.stats = RunStatistics(
             config.out_dir,
             config.agent.report_every,
@@ -193,10 +197,17 @@ class _Session:
             collisions=start.collisions,
             sim_time_s=start.sim_time_s,
             wall_clock=self._wall_time,
+            stream=self.stream,
         )
         self.evals = (
             EvaluationRunner(
-                config.evaluation, config.out_dir, config.agent, self.sizes, start.global_step, ctx
+                config.evaluation,
+                config.out_dir,
+                config.agent,
+                self.sizes,
+                start.global_step,
+                ctx,
+                self.stream,
             )
             if config.evaluation is not None
             else None
@@ -262,6 +273,8 @@ class _Session:
             self.stats.close()
             if self.evals is not None:
                 self.evals.close()
+            if self.stream is not None:
+                self.stream.close()
             bar.close()
         return self._summary(gstep)
 

@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import csv
 from pathlib import Path
+from typing import Any
 
 import pytest
 from helpers import make_toy_env, toy_evaluator
@@ -28,9 +29,10 @@ def _rows(path: Path) -> list[dict[str, str]]:
         return list(csv.DictReader(f))
 
 
-def _config(out: Path, steps: int, resume: bool = False) -> TrainConfig:
+def _config(out: Path, steps: int, resume: bool = False, **kw: Any) -> TrainConfig:
     evaluation = PeriodicEvaluation(toy_evaluator, every=1000)
     return TrainConfig(
+        **kw,
         env_factory=make_toy_env,
         agent=AGENT,
         out_dir=out,
@@ -71,3 +73,39 @@ def test_the_rule_counts_crashes_first_then_return() -> None:
     offroad = EvalResult("a", 5, 900.0, 0, 1, 0.0, 120.0)
     assert score([safe_slow]) < score([fast_crash]) == score([offroad])
     assert score([safe_slow, EvalResult("b", 5, 300.0, 0, 0, 0.0, 80.0)]) == (0, -200.0)
+
+
+def test_tensorboard_events_follow_the_csvs_over_a_resume(tmp_path: Path) -> None:
+    pytest.importorskip("tensorboard")  # the test extra installs it
+    from tensorboard.backend.event_processing.event_accumulator import EventAccumulator
+
+    train(_config(tmp_path, 2000, tensorboard=True))
+    train(_config(tmp_path, 3000, resume=True, tensorboard=True))
+    events = EventAccumulator(str(tmp_path / "tensorboard"))
+    events.Reload()
+    tags = set(events.Tags()["scalars"])
+    assert {"train/mean_return", "learner/entropy", "eval/toy/mean_return"} <= tags
+    progress = [int(r["global_step"]) for r in _rows(tmp_path / "progress.csv")]
+    assert [e.step for e in events.Scalars("train/episodes")] == progress
+    evals = [int(r["global_step"]) for r in _rows(tmp_path / "evaluations.csv")]
+    assert [e.step for e in events.Scalars("eval/toy/mean_return")] == evals
+
+
+def test_tensorboard_without_the_package_is_one_line(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    import builtins
+
+    from sumo_rl_drive.errors import ConfigError
+
+    real_import = builtins.__import__
+
+    def no_tensorboard(name: str, *args: Any, **kwargs: Any) -> Any:
+        if name == "tensorboard":
+            raise ImportError(name)
+        return real_import(name, *args, **kwargs)
+
+    monkeypatch.setattr(builtins, "__import__", no_tensorboard)
+    with pytest.raises(ConfigError, match=r"pip install -e '\.\[tensorboard\]'"):
+        _config(tmp_path, 100, tensorboard=True)
+    assert not any(tmp_path.iterdir())

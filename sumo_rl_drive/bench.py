@@ -16,6 +16,7 @@ from typing import Any
 
 import numpy as np
 
+from sumo_rl_drive.builtin import resolve_agent, resolve_scenario
 from sumo_rl_drive.env.highway import HighwayCruiseEnv
 from sumo_rl_drive.errors import ConfigError
 from sumo_rl_drive.scenario import load_scenario
@@ -24,9 +25,10 @@ from sumo_rl_drive.seeds import check_seed
 
 def measure_env(scenario_file: str | Path, steps: int, seed: int) -> dict[str, Any]:
     """Raw SUMO steps/s, env steps/s (random actions), their ratio, reset time, and the
-    floor: the env's own ego poses replayed through the bridge's libsumo calls alone."""
+    floor: the env's own ego poses replayed through the bridge's libsumo calls alone.
+    ``scenario_file``: a file or a shipped name (:mod:`sumo_rl_drive.builtin`)."""
     _check_counts(steps, seed)
-    sc = load_scenario(scenario_file)
+    sc = load_scenario(resolve_scenario(scenario_file))
     env = HighwayCruiseEnv(sc)
     try:
         env.reset(seed=seed)
@@ -86,7 +88,7 @@ def _check_counts(steps: int, seed: int) -> None:
     check_seed(seed, "--seed")
 
 
-def bench_env(scenario_file: str, steps: int, seed: int) -> int:
+def bench_env(scenario_file: str | Path, steps: int, seed: int) -> int:
     """Print the env figures (one line each, then JSON)."""
     r = measure_env(scenario_file, steps, seed)
     print(f"scenario            {r['scenario']} ({r['cars']} background cars at the first reset)")
@@ -107,15 +109,19 @@ def bench_env(scenario_file: str, steps: int, seed: int) -> int:
     return 0
 
 
-def bench_learner_cli(scenario_file: str, agent_file: str, steps: int, seed: int) -> int:
+def bench_learner_cli(
+    scenario_file: str | Path, agent_file: str | Path, steps: int, seed: int
+) -> int:
     """Print bare-env vs A3C (1 and 2 workers) steps/s and memory per worker."""
     from sumo_rl_drive.a3c.bench import bench_learner
     from sumo_rl_drive.a3c.config import load_agent
     from sumo_rl_drive.training import HighwayEnvFactory
 
     _check_counts(steps, seed)
-    scenario = load_scenario(scenario_file)  # fail early, in this process, on a bad file
-    r = bench_learner(HighwayEnvFactory(scenario), load_agent(agent_file), steps, seed)
+    # fail early, in this process, on a bad file
+    scenario = load_scenario(resolve_scenario(scenario_file))
+    agent = load_agent(resolve_agent(agent_file))
+    r = bench_learner(HighwayEnvFactory(scenario), agent, steps, seed)
     for k, v in r.items():
         print(f"{k:32s} {v}")
     print(json.dumps(r))

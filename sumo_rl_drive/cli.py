@@ -11,18 +11,30 @@ import sys
 from collections.abc import Callable, Sequence
 from pathlib import Path
 
+from sumo_rl_drive.builtin import (
+    DEFAULT_AGENT,
+    DEFAULT_CHECKPOINT,
+    DEFAULT_SCENARIO,
+    resolve_checkpoint,
+    resolve_scenario,
+)
 from sumo_rl_drive.errors import SumoRlDriveError
 
-DEFAULT_SCENARIO = "routes/highway.yaml"
-DEFAULT_AGENT = "agents/a3c-paper.yaml"
 DISTIL_SCENARIOS = tuple(
-    f"routes/highway-{name}.yaml" for name in ("curriculum", "sparse", "righthand", "dense")
-)
-RESULT_SCENARIOS = tuple(
-    f"routes/{name}.yaml"
-    for name in ("highway", "highway-sparse", "highway-dense", "highway-righthand")
+    f"highway-{name}" for name in ("curriculum", "sparse", "righthand", "dense")
+)  # shipped scenario names
+RESULT_SCENARIOS = (
+    "highway",
+    "highway-sparse",
+    "highway-dense",
+    "highway-righthand",
 )  # the evaluation table's (as evaluation/results.py's)
 RESULT_POLICIES = ("a3c", "a3c+guard", "sumo", "keep-lane", "random")
+
+SCENARIO_ARG = "FILE|NAME"
+SCENARIO_HELP = "a scenario file, or the name of a shipped one (`scenario list`)"
+AGENT_HELP = "an agent file, or the name of a shipped one (`agent list`)"
+CHECKPOINT_HELP = "a checkpoint file, or the name of a shipped policy (`agent list`)"
 
 
 def _network_build(a: argparse.Namespace) -> int:
@@ -42,7 +54,7 @@ def _network_build(a: argparse.Namespace) -> int:
 def _scenario_check(a: argparse.Namespace) -> int:
     from sumo_rl_drive.scenario import load_scenario
 
-    sc = load_scenario(a.file)
+    sc = load_scenario(resolve_scenario(a.file))
     t = sc.traffic
     print(
         f"{a.file}: ok ({sc.name}: {sc.network.driving_side}-hand, traveling "
@@ -56,8 +68,24 @@ def _scenario_check(a: argparse.Namespace) -> int:
 def _scenario_build(a: argparse.Namespace) -> int:
     from sumo_rl_drive.sim.scenario_build import build_scenario_files
 
-    for path in build_scenario_files(Path(a.file), Path(a.out), seed=a.seed):
+    for path in build_scenario_files(resolve_scenario(a.file), Path(a.out), seed=a.seed):
         print(path)
+    return 0
+
+
+def _scenario_list(a: argparse.Namespace) -> int:
+    from sumo_rl_drive import builtin
+
+    print(builtin.format_listing(builtin.listing(builtin.SCENARIO)))
+    return 0
+
+
+def _agent_list(a: argparse.Namespace) -> int:
+    from sumo_rl_drive import builtin
+
+    rows = [(name, f"--agent       {text}") for name, text in builtin.listing(builtin.AGENT)]
+    rows += [(name, f"--checkpoint  {text}") for name, text in builtin.listing(builtin.CHECKPOINT)]
+    print(builtin.format_listing(rows))
     return 0
 
 
@@ -68,7 +96,7 @@ def _reward_plot(a: argparse.Namespace) -> int:
     if a.scenario:
         from sumo_rl_drive.scenario import load_scenario
 
-        spec = load_scenario(a.scenario).reward_spec()
+        spec = load_scenario(resolve_scenario(a.scenario)).reward_spec()
     else:
         spec = load_reward(a.preset or "highway-paper", source="--preset")
     print(plot_reward(spec, Path(a.out)))
@@ -94,7 +122,7 @@ def _train(a: argparse.Namespace) -> int:
         out=Path(a.out),
         seed=a.seed,
         resume=a.resume,
-        init_from=Path(a.init_from) if a.init_from else None,
+        init_from=resolve_checkpoint(a.init_from) if a.init_from else None,
         progress=not a.no_progress,
     )
 
@@ -160,104 +188,279 @@ def _results_table(a: argparse.Namespace) -> int:
 
 
 def build_parser() -> argparse.ArgumentParser:
-    """The whole command line."""
-    p = argparse.ArgumentParser(prog="sumo-rl-drive", description=__doc__.splitlines()[0])
+    """The whole command line; every option's help says what it takes and its default."""
+    p = argparse.ArgumentParser(
+        prog="sumo-rl-drive",
+        description="Reinforcement learning for highway cruising on SUMO traffic.",
+        epilog="Scenario, agent and checkpoint options take a file path, or the bare name of "
+        "a shipped file (no / and no extension): `scenario list`, `agent list`.",
+    )
     sub = p.add_subparsers(dest="command", required=True)
 
     net = sub.add_parser("network", help="the ring network").add_subparsers(
         dest="action", required=True
     )
     nb = net.add_parser("build", help="write the ring's plain XML and build it with netconvert")
-    nb.add_argument("--radius", type=float, default=200.0, help="curve radius [m] (default 200)")
     nb.add_argument(
-        "--length", type=float, default=1770.0, help="centreline length [m] (default 1770)"
+        "--radius",
+        type=float,
+        default=200.0,
+        metavar="M",
+        help="curve radius [m] (default: %(default)g)",
     )
     nb.add_argument(
-        "--side", choices=("left", "right", "both"), default="both", help="driving side"
+        "--length",
+        type=float,
+        default=1770.0,
+        metavar="M",
+        help="centreline length [m] (default: %(default)g)",
     )
-    nb.add_argument("--out", default="networks", help="output folder (default networks/)")
+    nb.add_argument(
+        "--side",
+        choices=("left", "right", "both"),
+        default="both",
+        help="driving side: left, right or both (default: %(default)s)",
+    )
+    nb.add_argument(
+        "--out",
+        default="networks",
+        metavar="DIR",
+        help="output folder (default: %(default)s/ in the current directory)",
+    )
     nb.set_defaults(func=_network_build)
 
     sc = sub.add_parser("scenario", help="scenario files").add_subparsers(
         dest="action", required=True
     )
     chk = sc.add_parser("check", help="validate a scenario file")
-    chk.add_argument("file")
+    chk.add_argument("file", metavar=SCENARIO_ARG, help=f"{SCENARIO_HELP} (required)")
     chk.set_defaults(func=_scenario_check)
     bld = sc.add_parser("build", help="write .net.xml, .rou.xml and .sumocfg for sumo-gui")
-    bld.add_argument("file")
-    bld.add_argument("--out", required=True, help="output folder")
+    bld.add_argument("file", metavar=SCENARIO_ARG, help=f"{SCENARIO_HELP} (required)")
     bld.add_argument(
-        "--seed", type=int, default=None, help="placement seed (default: the scenario's)"
+        "--out", required=True, metavar="DIR", help="output folder (required; created)"
+    )
+    bld.add_argument(
+        "--seed",
+        type=int,
+        default=None,
+        metavar="S",
+        help="traffic placement seed (default: the scenario's seed)",
     )
     bld.set_defaults(func=_scenario_build)
+    sl = sc.add_parser("list", help="the shipped scenarios' names, one line each")
+    sl.set_defaults(func=_scenario_list)
+
+    ag = sub.add_parser("agent", help="agent files and policies").add_subparsers(
+        dest="action", required=True
+    )
+    al = ag.add_parser(
+        "list",
+        help="the shipped agent files' and policy checkpoints' names, one line each",
+    )
+    al.set_defaults(func=_agent_list)
 
     rw = sub.add_parser("reward", help="reward specs").add_subparsers(dest="action", required=True)
     rp = rw.add_parser("plot", help="draw the evaluation functions and the risk map")
     g = rp.add_mutually_exclusive_group()
-    g.add_argument("--preset", help="a preset name (default highway-paper)")
-    g.add_argument("--scenario", help="a scenario file whose reward to draw")
-    rp.add_argument("--out", required=True, help="PNG file")
+    g.add_argument(
+        "--preset",
+        metavar="NAME",
+        help="a reward preset's name (default: highway-paper, unless --scenario is given)",
+    )
+    g.add_argument(
+        "--scenario",
+        metavar=SCENARIO_ARG,
+        help=f"draw this scenario's reward: {SCENARIO_HELP} (default: none, the preset)",
+    )
+    rp.add_argument("--out", required=True, metavar="FILE", help="PNG file to write (required)")
     rp.set_defaults(func=_reward_plot)
 
     be = sub.add_parser("bench", help="measure env and SUMO speed (or the learner with --learner)")
-    be.add_argument("--scenario", default=DEFAULT_SCENARIO)
-    be.add_argument("--agent", default=DEFAULT_AGENT, help="agent file (with --learner)")
-    be.add_argument("--steps", type=int, default=5000, help="steps per measurement")
-    be.add_argument("--seed", type=int, default=0)
-    be.add_argument("--learner", action="store_true", help="A3C with 1 and 2 workers vs bare env")
+    be.add_argument(
+        "--scenario",
+        default=DEFAULT_SCENARIO,
+        metavar=SCENARIO_ARG,
+        help=f"{SCENARIO_HELP} (default: %(default)s)",
+    )
+    be.add_argument(
+        "--agent",
+        default=DEFAULT_AGENT,
+        metavar="FILE|NAME",
+        help=f"with --learner: {AGENT_HELP} (default: %(default)s)",
+    )
+    be.add_argument(
+        "--steps",
+        type=int,
+        default=5000,
+        metavar="N",
+        help="steps per measurement (default: %(default)s)",
+    )
+    be.add_argument("--seed", type=int, default=0, metavar="S", help="seed (default: %(default)s)")
+    be.add_argument(
+        "--learner",
+        action="store_true",
+        help="measure A3C with 1 and 2 workers against the bare env (default: off, the env "
+        "against raw SUMO)",
+    )
     be.set_defaults(func=_bench)
 
     tr = sub.add_parser("train", help="train A3C headless")
-    tr.add_argument("--scenario", default=DEFAULT_SCENARIO)
-    tr.add_argument("--agent", default=DEFAULT_AGENT)
-    tr.add_argument("--workers", type=int, default=2)
-    tr.add_argument("--steps", type=int, default=1_000_000, help="global step budget")
-    tr.add_argument("--out", required=True, help="run folder (CSVs, checkpoint, plots)")
-    tr.add_argument("--seed", type=int, default=0)
+    tr.add_argument(
+        "--scenario",
+        default=DEFAULT_SCENARIO,
+        metavar=SCENARIO_ARG,
+        help=f"{SCENARIO_HELP} (default: %(default)s)",
+    )
+    tr.add_argument(
+        "--agent",
+        default=DEFAULT_AGENT,
+        metavar="FILE|NAME",
+        help=f"{AGENT_HELP} (default: %(default)s)",
+    )
+    tr.add_argument(
+        "--workers",
+        type=int,
+        default=2,
+        metavar="N",
+        help="worker processes, one env each (default: %(default)s)",
+    )
+    tr.add_argument(
+        "--steps",
+        type=int,
+        default=1_000_000,
+        metavar="N",
+        help="global step budget, over all sessions of the run (default: %(default)s)",
+    )
+    tr.add_argument(
+        "--out",
+        required=True,
+        metavar="DIR",
+        help="run folder: CSVs, checkpoint, config.yaml (required)",
+    )
+    tr.add_argument(
+        "--seed", type=int, default=0, metavar="S", help="run seed (default: %(default)s)"
+    )
     start = tr.add_mutually_exclusive_group()
-    start.add_argument("--resume", action="store_true", help="continue from OUT/checkpoint.pt")
+    start.add_argument(
+        "--resume",
+        action="store_true",
+        help="continue the run from DIR/checkpoint.pt (default: off, a fresh run)",
+    )
     start.add_argument(
         "--init-from",
-        metavar="CHECKPOINT",
-        help="fine-tune: a new run that starts from this checkpoint's weights",
+        metavar="FILE|NAME",
+        help=f"fine-tune: a new run that starts from this checkpoint's weights; "
+        f"{CHECKPOINT_HELP} (default: none, fresh weights)",
     )
-    tr.add_argument("--no-progress", action="store_true", help="no progress bar")
+    tr.add_argument(
+        "--no-progress", action="store_true", help="no progress bar (default: a progress bar)"
+    )
     tr.set_defaults(func=_train)
 
     rep = sub.add_parser("report", help="PNG plots of a training or evaluation folder")
-    rep.add_argument("dir")
+    rep.add_argument(
+        "dir", metavar="DIR", help="a `train --out` or `evaluate --out` folder (required)"
+    )
     rep.set_defaults(func=_report)
 
     di = sub.add_parser("distil", help="teach a checkpoint's actor the cut-in guard (DAgger)")
-    di.add_argument("--checkpoint", required=True, help="the A3C checkpoint to start from")
+    di.add_argument(
+        "--checkpoint",
+        required=True,
+        metavar="FILE|NAME",
+        help=f"the A3C checkpoint to start from: {CHECKPOINT_HELP} (required)",
+    )
     di.add_argument(
         "--scenario",
         action="append",
-        help=f"scenario to drive, repeat for several (default: {' '.join(DISTIL_SCENARIOS)})",
+        metavar=SCENARIO_ARG,
+        help=f"scenario to drive, repeat for several: {SCENARIO_HELP} "
+        f"(default: {' '.join(DISTIL_SCENARIOS)})",
     )
-    di.add_argument("--rounds", type=int, default=8)
-    di.add_argument("--episodes", type=int, default=60, help="30 s episodes driven per round")
     di.add_argument(
-        "--starts", type=int, default=80, help="6 s episodes (starts) driven per round, after them"
+        "--rounds", type=int, default=8, metavar="N", help="DAgger rounds (default: %(default)s)"
     )
-    di.add_argument("--seed", type=int, default=3000, help="seed of the first episode")
-    di.add_argument("--out", required=True, help="checkpoint file to write")
+    di.add_argument(
+        "--episodes",
+        type=int,
+        default=60,
+        metavar="N",
+        help="30 s episodes driven per round (default: %(default)s)",
+    )
+    di.add_argument(
+        "--starts",
+        type=int,
+        default=80,
+        metavar="N",
+        help="6 s episodes (starts) driven per round, after them (default: %(default)s)",
+    )
+    di.add_argument(
+        "--seed",
+        type=int,
+        default=3000,
+        metavar="S",
+        help="seed of the first episode (default: %(default)s)",
+    )
+    di.add_argument(
+        "--out",
+        required=True,
+        metavar="FILE",
+        help="checkpoint file to write, F.pt; the rounds go to F.csv (required)",
+    )
     di.set_defaults(func=_distil)
 
     ev = sub.add_parser("evaluate", help="score a policy or a baseline on a scenario")
-    ev.add_argument("--policy", choices=("a3c", "sumo", "keep-lane", "random"), required=True)
-    ev.add_argument("--checkpoint", help="checkpoint file (a3c)")
-    ev.add_argument("--scenario", default=DEFAULT_SCENARIO)
-    ev.add_argument("--episodes", type=int, default=10)
-    ev.add_argument("--seed", type=int, default=1000)
-    ev.add_argument("--length-s", type=float, help="episode length [s] instead of the scenario's")
+    ev.add_argument(
+        "--policy",
+        choices=("a3c", "sumo", "keep-lane", "random"),
+        required=True,
+        help="a3c (a checkpoint's policy), sumo (SUMO's driver), keep-lane or random (required)",
+    )
+    ev.add_argument(
+        "--checkpoint",
+        metavar="FILE|NAME",
+        help=f"with --policy a3c: {CHECKPOINT_HELP} (default: {DEFAULT_CHECKPOINT}, the "
+        "shipped policy)",
+    )
+    ev.add_argument(
+        "--scenario",
+        default=DEFAULT_SCENARIO,
+        metavar=SCENARIO_ARG,
+        help=f"{SCENARIO_HELP} (default: %(default)s)",
+    )
+    ev.add_argument(
+        "--episodes",
+        type=int,
+        default=10,
+        metavar="K",
+        help="episodes to drive (default: %(default)s)",
+    )
+    ev.add_argument(
+        "--seed",
+        type=int,
+        default=1000,
+        metavar="S",
+        help="seed of episode 0, episode k uses S + k (default: %(default)s)",
+    )
+    ev.add_argument(
+        "--length-s",
+        type=float,
+        metavar="S",
+        help="episode length [s] (default: the scenario's)",
+    )
     ev.add_argument(
         "--guard",
         action="store_true",
-        help="veto lane changes in front of faster cars (a rule, reported as POLICY+guard)",
+        help="veto lane changes in front of faster cars (a rule, reported as POLICY+guard; "
+        "default: off)",
     )
-    ev.add_argument("--out", required=True)
+    ev.add_argument(
+        "--out",
+        required=True,
+        metavar="DIR",
+        help="output folder: evaluation.csv, summary.csv, trajectory.csv (required)",
+    )
     ev.set_defaults(func=_evaluate)
 
     res = sub.add_parser(
@@ -270,8 +473,9 @@ def build_parser() -> argparse.ArgumentParser:
     rr.add_argument(
         "--checkpoint",
         required=True,
-        metavar="F",
-        help="checkpoint file the a3c and a3c+guard policies act from (required)",
+        metavar="FILE|NAME",
+        help=f"the checkpoint the a3c and a3c+guard policies act from: {CHECKPOINT_HELP} "
+        "(required)",
     )
     rr.add_argument(
         "--out",
@@ -283,8 +487,8 @@ def build_parser() -> argparse.ArgumentParser:
     rr.add_argument(
         "--scenario",
         action="append",
-        metavar="F",
-        help=f"scenario file, repeat for several (default: {' '.join(RESULT_SCENARIOS)})",
+        metavar=SCENARIO_ARG,
+        help=f"{SCENARIO_HELP}, repeat for several (default: {' '.join(RESULT_SCENARIOS)})",
     )
     rr.add_argument(
         "--policy",
@@ -295,14 +499,18 @@ def build_parser() -> argparse.ArgumentParser:
         "(default: all five)",
     )
     rr.add_argument(
-        "--episodes", type=int, default=10, metavar="K", help="episodes per evaluation (default 10)"
+        "--episodes",
+        type=int,
+        default=10,
+        metavar="K",
+        help="episodes per evaluation (default: %(default)s)",
     )
     rr.add_argument(
         "--seed",
         type=int,
         default=1000,
         metavar="S",
-        help="seed of episode 0, episode k uses S + k (default 1000)",
+        help="seed of episode 0, episode k uses S + k (default: %(default)s)",
     )
     rr.add_argument(
         "--length-s",
@@ -312,7 +520,7 @@ def build_parser() -> argparse.ArgumentParser:
     )
     rr.set_defaults(func=_results_run)
     rt = res.add_parser("table", help="print the evaluation table of a results run's folder")
-    rt.add_argument("dir", metavar="DIR", help="the folder of `results run --out DIR`")
+    rt.add_argument("dir", metavar="DIR", help="the folder of `results run --out DIR` (required)")
     rt.set_defaults(func=_results_table)
     return p
 

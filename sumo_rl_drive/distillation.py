@@ -26,6 +26,7 @@ from sumo_rl_drive import output_files
 from sumo_rl_drive.a3c.checkpoint import Checkpoint, read_checkpoint, seal
 from sumo_rl_drive.a3c.networks import Actor, build_models
 from sumo_rl_drive.atomic import atomic_open, atomic_write_text
+from sumo_rl_drive.builtin import resolve_checkpoint, resolve_scenario
 from sumo_rl_drive.env.highway import HighwayCruiseEnv
 from sumo_rl_drive.errors import ConfigError
 from sumo_rl_drive.policies.guard import CutInGuard
@@ -83,7 +84,8 @@ def distil_guard(
     one row per round in ``out`` with the suffix ``.csv``. Each round's episodes are
     shared out over ``scenarios`` in turn (driven with the checkpoint's action frame,
     ``cfg.length_s`` long, then ``cfg.starts_per_round`` of ``cfg.start_length_s``);
-    they have seeds ``cfg.seed`` onward, the starts after all the long episodes.
+    they have seeds ``cfg.seed`` onward, the starts after all the long episodes. The
+    checkpoint and the scenarios are files or shipped names (:mod:`sumo_rl_drive.builtin`).
 
     Raises:
         ConfigError: bad counts, a seed outside :data:`~sumo_rl_drive.seeds.MAX_SEED` (also
@@ -100,6 +102,8 @@ def distil_guard(
     check_seed(cfg.seed, "--seed", last=cfg.seed + episodes - 1)
     if not scenarios:
         raise ConfigError("distil: give at least one --scenario")
+    checkpoint = resolve_checkpoint(checkpoint)
+    scenarios = [resolve_scenario(sc) for sc in scenarios]
     rounds_csv = output_files.distil_rounds(out)
     if out.resolve() == Path(checkpoint).resolve():
         raise ConfigError(f"distil: --out {out} would overwrite the checkpoint it starts from")

@@ -13,6 +13,7 @@ from typing import Any
 
 import gymnasium
 
+from sumo_rl_drive.builtin import resolve_agent, resolve_scenario
 from sumo_rl_drive.env.settings import ActionFrame
 from sumo_rl_drive.errors import ConfigError
 from sumo_rl_drive.reward import load_reward
@@ -49,8 +50,8 @@ class HighwayEnvFactory:
 
 
 def run_training(
-    scenario: str,
-    agent: str,
+    scenario: str | Path,
+    agent: str | Path,
     workers: int,
     steps: int,
     out: Path,
@@ -59,7 +60,8 @@ def run_training(
     progress: bool,
     init_from: Path | None = None,
 ) -> int:
-    """Validate the options and files, then train; returns the exit code."""
+    """Validate the options and files, then train; returns the exit code. ``scenario``
+    and ``agent`` are files or shipped names (:mod:`sumo_rl_drive.builtin`)."""
     from sumo_rl_drive.a3c import run_folder
     from sumo_rl_drive.a3c.config import load_agent
     from sumo_rl_drive.a3c.train_config import check_workers
@@ -71,6 +73,7 @@ def run_training(
     check_workers(workers, "--workers")
     if steps < 1:
         raise ConfigError(f"--steps: {steps} must be >= 1")
+    scenario, agent = resolve_scenario(scenario), resolve_agent(agent)
     sc = load_scenario(scenario)
     agent_cfg = load_agent(agent)
     run_folder.check_run_folder(out, resume, "--out")  # creates nothing

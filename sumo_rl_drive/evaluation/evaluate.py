@@ -23,6 +23,7 @@ import yaml
 
 from sumo_rl_drive import output_files
 from sumo_rl_drive.a3c.checkpoint import Checkpoint, load_policy
+from sumo_rl_drive.builtin import DEFAULT_CHECKPOINT, resolve_checkpoint, resolve_scenario
 from sumo_rl_drive.env.highway import HighwayCruiseEnv
 from sumo_rl_drive.env.settings import EgoDriver
 from sumo_rl_drive.errors import ConfigError, SumoRlDriveError
@@ -55,13 +56,14 @@ ActFn = Callable[[np.ndarray, HighwayCruiseEnv], np.ndarray]
 """``act(obs, env) -> action``: a policy or baseline as evaluation drives it."""
 
 
-def make_actor(policy: str, checkpoint: str | None, seed: int) -> tuple[ActFn, Checkpoint | None]:
+def make_actor(
+    policy: str, checkpoint: str | Path | None, seed: int
+) -> tuple[ActFn, Checkpoint | None]:
     """A function (obs, env) -> action for one of :data:`POLICIES`, and the checkpoint it
-    acts from (``a3c``; its env settings build the env), else ``None``."""
+    acts from (``a3c``: ``checkpoint``, a file or a shipped name, by default the shipped
+    policy; its env settings build the env), else ``None``."""
     if policy == "a3c":
-        if not checkpoint:
-            raise ConfigError("--checkpoint: required with --policy a3c")
-        actor, ckpt = load_policy(checkpoint)
+        actor, ckpt = load_policy(resolve_checkpoint(checkpoint or DEFAULT_CHECKPOINT))
         return (lambda obs, env: actor.act(obs, deterministic=True)), ckpt
     if policy == "keep-lane":
         driver = LaneKeepingDriver(lane=0, desired_speed_kmh=110.0)
@@ -80,11 +82,14 @@ def evaluate(
     episodes: int,
     seed: int,
     out_dir: Path,
-    checkpoint: str | None = None,
+    checkpoint: str | Path | None = None,
     length_s: float | None = None,
     guard: bool = False,
 ) -> pd.DataFrame:
     """Run ``episodes`` episodes and write the CSVs; returns the per-episode table.
+
+    ``scenario_file`` and ``checkpoint`` are files or shipped names
+    (:mod:`sumo_rl_drive.builtin`); ``a3c`` without a checkpoint drives the shipped policy.
 
     ``length_s`` replaces the scenario's episode length (e.g. many short episodes to
     measure how policies handle the starts). ``guard`` puts a :class:`CutInGuard` between
@@ -101,6 +106,7 @@ def evaluate(
     if guard and policy == "sumo":
         raise ConfigError("--guard: SUMO drives the ego itself with --policy sumo")
     output_files.check_output_dir(out_dir, "--out", create=False)
+    scenario_file = resolve_scenario(scenario_file)
     sc = load_scenario(scenario_file)
     if length_s is not None:
         if not (math.isfinite(length_s) and sc.episode.step_length_s <= length_s <= 1e6):
@@ -113,6 +119,7 @@ def evaluate(
     label = f"{policy}+guard" if guard else policy
     driver: EgoDriver = "sumo" if policy == "sumo" else "policy"
     env = policy_env(ckpt, sc, driver) if ckpt else HighwayCruiseEnv(sc, ego_driver=driver)
+    recorded = ckpt.path if ckpt is not None else checkpoint  # the file acted from
     rows = []
     try:
         with _replacing(out_dir) as new_dir:
@@ -132,7 +139,7 @@ def evaluate(
             meta = {
                 "policy": label,
                 "guard_override_steps": cut_in_guard.overrides if cut_in_guard else None,
-                "checkpoint": checkpoint,
+                "checkpoint": str(recorded) if recorded else None,
                 "action_frame": env.action_frame,
                 "scenario": str(Path(scenario_file).resolve()),
                 "network": str(sc.network_path),

@@ -16,16 +16,15 @@ from pathlib import Path
 import pandas as pd
 
 from sumo_rl_drive import output_files
+from sumo_rl_drive.builtin import resolve_checkpoint, resolve_scenario
 from sumo_rl_drive.errors import ConfigError
 from sumo_rl_drive.evaluation.evaluate import evaluate
 from sumo_rl_drive.scenario import load_scenario
 from sumo_rl_drive.seeds import check_seed
 
-RESULT_SCENARIOS = tuple(
-    f"routes/{name}.yaml"
-    for name in ("highway", "highway-sparse", "highway-dense", "highway-righthand")
-)
-"""The evaluation scenarios (relative to the current directory, as the CLI's defaults)."""
+RESULT_SCENARIOS = ("highway", "highway-sparse", "highway-dense", "highway-righthand")
+"""The evaluation scenarios: shipped names (:mod:`sumo_rl_drive.builtin`), as the CLI's
+defaults."""
 
 RESULT_POLICIES = ("a3c", "a3c+guard", "sumo", "keep-lane", "random")
 """The table's policies, in run order: the checkpoint alone and behind the cut-in guard,
@@ -57,7 +56,7 @@ def policy_folder(policy: str) -> str:
 
 def run_results(
     out: Path,
-    checkpoint: str | None,
+    checkpoint: str | Path | None,
     scenarios: Sequence[str | Path] = RESULT_SCENARIOS,
     policies: Sequence[str] = RESULT_POLICIES,
     episodes: int = 10,
@@ -70,10 +69,11 @@ def run_results(
     Runs scenario by scenario, the policies in :data:`RESULT_POLICIES` order (each one once,
     however often given), every evaluation with ``episodes`` episodes from ``seed`` into
     ``out/<scenario stem>/<policy folder>/``. The ``a3c`` policies act from
-    ``checkpoint``. ``length_s`` replaces the scenarios' episode length. ``done(scenario,
-    policy, folder)`` is called after each evaluation. Every scenario file is loaded
-    before the first evaluation starts, so a bad one stops the run before anything is
-    written; so are the seeds and every output folder.
+    ``checkpoint``. Scenarios and the checkpoint are files or shipped names
+    (:mod:`sumo_rl_drive.builtin`). ``length_s`` replaces the scenarios' episode length.
+    ``done(scenario, policy, folder)`` is called after each evaluation. Every scenario file
+    is loaded before the first evaluation starts, so a bad one stops the run before
+    anything is written; so are the seeds and every output folder.
     """
     if episodes < 1:
         raise ConfigError(f"--episodes: {episodes} must be >= 1")
@@ -90,14 +90,18 @@ def run_results(
         raise ConfigError("--scenario: no scenario to evaluate")
     if not checkpoint and any(p.startswith("a3c") for p in chosen):
         raise ConfigError("--checkpoint: required with the a3c policies")
-    names: dict[str, str | Path] = {}
-    for file in scenarios:
-        name = Path(file).stem
+    if checkpoint:
+        checkpoint = resolve_checkpoint(checkpoint)
+    names: dict[str, Path] = {}
+    given: dict[str, str | Path] = {}
+    for scenario in scenarios:
+        file = resolve_scenario(scenario)
+        name = file.stem
         if name in names:
             raise ConfigError(
-                f"--scenario: {names[name]} and {file} would both be evaluated into {name}/"
+                f"--scenario: {given[name]} and {scenario} would both be evaluated into {name}/"
             )
-        names[name] = file
+        names[name], given[name] = file, scenario
         load_scenario(file)
     output_files.check_output_dir(out, "--out", create=False)
     for name in names:

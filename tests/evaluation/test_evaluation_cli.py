@@ -16,6 +16,7 @@ import pytest
 import yaml
 
 from sumo_rl_drive.cli import main
+from sumo_rl_drive.evaluation.evaluate import make_actor
 
 ROOT = Path(__file__).resolve().parents[2]
 NET = ROOT / "networks" / "ring-r200-lefthand.net.xml"
@@ -175,13 +176,25 @@ def _error_line(capsys: pytest.CaptureFixture[str]) -> str:
     return lines[0]
 
 
-def test_a3c_needs_a_checkpoint(
+def test_a3c_defaults_to_the_shipped_checkpoint() -> None:
+    """``evaluate --policy a3c`` without ``--checkpoint`` drives the shipped policy (the
+    end-to-end run is in tests/test_install.py)."""
+    _, ckpt = make_actor("a3c", None, seed=0)
+    assert ckpt is not None
+    assert ckpt.path == ROOT / "agents" / "highway-a3c.pt"
+    _, named = make_actor("a3c", "highway-a3c", seed=0)
+    assert named is not None and named.path == ckpt.path
+
+
+def test_a3c_unknown_checkpoint_name(
     tmp_path: Path, scenario: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:
     out = tmp_path / "out"
-    rc = main(["evaluate", "--policy", "a3c", "--scenario", str(scenario), "--out", str(out)])
+    rc = main(["evaluate", "--policy", "a3c", "--checkpoint", "nope", "--scenario",
+               str(scenario), "--out", str(out)])  # fmt: skip
     assert rc == 2
-    assert "--checkpoint" in _error_line(capsys)
+    line = _error_line(capsys)
+    assert "nope: no shipped checkpoint" in line and "highway-a3c" in line
     assert not out.exists()
 
 

@@ -112,7 +112,7 @@ def _bench(a: argparse.Namespace) -> int:
 
 
 def _train(a: argparse.Namespace) -> int:
-    from sumo_rl_drive.training import run_training
+    from sumo_rl_drive.training import EvalOptions, run_training
 
     return run_training(
         scenario=a.scenario,
@@ -124,6 +124,10 @@ def _train(a: argparse.Namespace) -> int:
         resume=a.resume,
         init_from=resolve_checkpoint(a.init_from) if a.init_from else None,
         progress=not a.no_progress,
+        evaluation=EvalOptions(
+            a.eval_every, tuple(a.eval_scenario or ()), a.eval_episodes, a.eval_seed
+        ),
+        tensorboard=a.tensorboard,
     )
 
 
@@ -355,6 +359,42 @@ def build_parser() -> argparse.ArgumentParser:
     )
     tr.add_argument(
         "--no-progress", action="store_true", help="no progress bar (default: a progress bar)"
+    )
+    ev_group = tr.add_argument_group("evaluation during training (evaluations.csv, best.pt)")
+    ev_group.add_argument(
+        "--eval-every",
+        type=int,
+        default=100_000,
+        metavar="N",
+        help="evaluate the current weights every N global steps and at the end; 0: never "
+        "(default: %(default)s)",
+    )
+    ev_group.add_argument(
+        "--eval-scenario",
+        nargs="+",
+        metavar="FILE|NAME",
+        help=f"scenarios to evaluate on, {SCENARIO_HELP} (default: the training scenario)",
+    )
+    ev_group.add_argument(
+        "--eval-episodes",
+        type=int,
+        default=5,
+        metavar="K",
+        help="episodes per scenario, the policy's mean action (default: %(default)s)",
+    )
+    ev_group.add_argument(
+        "--eval-seed",
+        type=int,
+        default=1_000_000,
+        metavar="S",
+        help="seeds S..S+K-1, the same at every evaluation; the workers' seeds are drawn "
+        "from the run seed (default: %(default)s)",
+    )
+    tr.add_argument(
+        "--tensorboard",
+        action="store_true",
+        help="also write the scalars as TensorBoard events into DIR/tensorboard (needs "
+        "pip install -e '.[tensorboard]'; default: off)",
     )
     tr.set_defaults(func=_train)
 

@@ -13,9 +13,11 @@ from typing import Any
 
 import gymnasium
 
+from sumo_rl_drive.a3c.periodic_eval import PeriodicEvaluation
 from sumo_rl_drive.builtin import resolve_agent, resolve_scenario
 from sumo_rl_drive.env.settings import ActionFrame
 from sumo_rl_drive.errors import ConfigError
+from sumo_rl_drive.evaluation.in_training import DEFAULT_EVAL_SEED, HighwayEvaluator
 from sumo_rl_drive.reward import load_reward
 from sumo_rl_drive.scenario import Scenario, load_scenario
 from sumo_rl_drive.seeds import check_seed
@@ -49,6 +51,44 @@ class HighwayEnvFactory:
         return GuardedTraining(env, self.guard_penalty)
 
 
+@dataclass(frozen=True)
+class EvalOptions:
+    """``train --eval-*``: evaluate every ``every`` steps (0: never) on ``scenarios``
+    (default: the training scenario), ``episodes`` each, seeds ``seed`` onward."""
+
+    every: int = 100_000
+    scenarios: tuple[str | Path, ...] = ()
+    episodes: int = 5
+    seed: int = DEFAULT_EVAL_SEED
+
+    def periodic(self, training: Scenario, frame: ActionFrame) -> PeriodicEvaluation | None:
+        """The trainer's evaluation settings, the scenario files loaded (ConfigError)."""
+        if self.every < 0:
+            raise ConfigError(f"--eval-every: {self.every} must be >= 0 (0: no evaluation)")
+        if self.episodes < 1:
+            raise ConfigError(f"--eval-episodes: {self.episodes} must be >= 1")
+        check_seed(self.seed, "--eval-seed", last=self.seed + self.episodes - 1)
+        if self.every == 0:
+            return None
+        scenarios = tuple(load_scenario(resolve_scenario(s)) for s in self.scenarios)
+        evaluator = HighwayEvaluator(scenarios or (training,), self.episodes, self.seed, frame)
+        return PeriodicEvaluation(evaluator, self.every)
+
+
+def _evaluation_record(periodic: PeriodicEvaluation | None) -> dict[str, Any] | None:
+    """What ``config.yaml`` records of the periodic evaluation."""
+    ev = periodic.evaluator if periodic is not None else None
+    if periodic is None or not isinstance(ev, HighwayEvaluator):
+        return None
+    return {
+        "every": periodic.every,
+        "scenarios": [s.model_dump(mode="json") for s in ev.scenarios],
+        "scenario_files": [str(s.source) for s in ev.scenarios],
+        "episodes": ev.episodes,
+        "seed": ev.seed,
+    }
+
+
 def run_training(
     scenario: str | Path,
     agent: str | Path,
@@ -59,6 +99,8 @@ def run_training(
     resume: bool,
     progress: bool,
     init_from: Path | None = None,
+    evaluation: EvalOptions = EvalOptions(),
+    tensorboard: bool = False,
 ) -> int:
     """Validate the options and files, then train; returns the exit code. ``scenario``
     and ``agent`` are files or shipped names (:mod:`sumo_rl_drive.builtin`)."""
@@ -76,6 +118,7 @@ def run_training(
     scenario, agent = resolve_scenario(scenario), resolve_agent(agent)
     sc = load_scenario(scenario)
     agent_cfg = load_agent(agent)
+    periodic = evaluation.periodic(sc, agent_cfg.action_frame)
     run_folder.check_run_folder(out, resume, "--out")  # creates nothing
     resolved = {
         "scenario_file": str(Path(scenario).resolve()),
@@ -87,6 +130,7 @@ def run_training(
             else None
         ),
         "agent_file": str(Path(agent).resolve()),
+        "evaluation": _evaluation_record(periodic),
     }
     summary = train(
         TrainConfig(
@@ -105,6 +149,8 @@ def run_training(
             init_from=init_from,
             resolved_config=resolved,
             progress=progress,
+            evaluation=periodic,
+            tensorboard=tensorboard,
         )
     )
     if not progress:  # else the trainer printed it below the bar

@@ -10,7 +10,7 @@ from typing import Any
 
 from sumo_rl_drive.a3c.messages import Message, WorkerFailed
 from sumo_rl_drive.a3c.shared_models import SharedModels
-from sumo_rl_drive.a3c.worker import Counter, Flag, WorkerSpec, derive_seed, run_worker
+from sumo_rl_drive.a3c.worker import Counter, Flag, WorkerSpec, derive_seed, worker_main
 from sumo_rl_drive.errors import TrainingError
 
 
@@ -58,7 +58,7 @@ class WorkerPool:
         spec = dataclasses.replace(self._spec, slot=slot, seed=seed)
         queue = self._ctx.Queue()
         proc = self._ctx.Process(
-            target=run_worker,
+            target=worker_main,
             name=f"a3c-worker-{slot}",
             daemon=True,
             args=(spec, self._shared, self._counter, self._stop, queue),

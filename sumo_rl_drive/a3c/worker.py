@@ -13,6 +13,7 @@ from __future__ import annotations
 import math
 import os
 import signal
+import sys
 from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any, Protocol
@@ -124,6 +125,20 @@ def run_worker(
         queue.put(WorkerFailed(spec.slot, error, fatal))
         raise
     queue.put(WorkerExit(spec.slot, peak_rss_kb()))
+
+
+def worker_main(
+    spec: WorkerSpec, shared: SharedModels, counter: Counter, stop: Flag, queue: Any
+) -> None:
+    """The worker process's target: :func:`run_worker`; a known fatal error (the env
+    breaks the contract, the source changed) ends it with exit code 1 and no traceback,
+    since the trainer reports it in one line."""
+    try:
+        run_worker(spec, shared, counter, stop, queue)
+    except (EnvContractError, SourceChangedError):
+        queue.close()
+        queue.join_thread()  # the WorkerFailed message leaves before the process does
+        sys.exit(1)
 
 
 def _check_spaces(env: gymnasium.Env, spec: WorkerSpec) -> tuple[np.ndarray, np.ndarray]:

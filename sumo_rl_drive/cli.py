@@ -364,7 +364,7 @@ def build_parser() -> argparse.ArgumentParser:
     ev_group.add_argument(
         "--eval-every",
         type=int,
-        default=100_000,
+        default=200_000,
         metavar="N",
         help="evaluate the current weights every N global steps and at the end; 0: never "
         "(default: %(default)s)",

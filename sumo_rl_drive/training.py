@@ -56,7 +56,7 @@ class EvalOptions:
     """``train --eval-*``: evaluate every ``every`` steps (0: never) on ``scenarios``
     (default: the training scenario), ``episodes`` each, seeds ``seed`` onward."""
 
-    every: int = 100_000
+    every: int = 200_000
     scenarios: tuple[str | Path, ...] = ()
     episodes: int = 5
     seed: int = DEFAULT_EVAL_SEED

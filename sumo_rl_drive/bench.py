@@ -126,3 +126,23 @@ def bench_learner_cli(
         print(f"{k:32s} {v}")
     print(json.dumps(r))
     return 0
+
+
+def bench_breakdown_cli(
+    scenario_file: str | Path, agent_file: str | Path, steps: int, seed: int
+) -> int:
+    """Print µs per training step of each part of the worker loop (and as JSON)."""
+    from sumo_rl_drive.a3c.breakdown import PART_LABELS, step_breakdown
+    from sumo_rl_drive.a3c.config import load_agent
+    from sumo_rl_drive.sim.bridge import SumoBridge
+    from sumo_rl_drive.training import HighwayEnvFactory
+
+    _check_counts(steps, seed)
+    scenario = load_scenario(resolve_scenario(scenario_file))
+    agent = load_agent(resolve_agent(agent_file))
+    r = step_breakdown(HighwayEnvFactory(scenario), agent, steps, seed, (SumoBridge, "step"))
+    for key, label in PART_LABELS.items():
+        print(f"{r[key]:8.1f} µs/step  {label}")
+    print(f"{r['total']:8.1f} µs/step  in all ({r['steps_per_s']:.0f} steps/s, one worker)")
+    print(json.dumps(r))
+    return 0

@@ -104,8 +104,10 @@ def _reward_plot(a: argparse.Namespace) -> int:
 
 
 def _bench(a: argparse.Namespace) -> int:
-    from sumo_rl_drive.bench import bench_env, bench_learner_cli
+    from sumo_rl_drive.bench import bench_breakdown_cli, bench_env, bench_learner_cli
 
+    if a.breakdown:
+        return bench_breakdown_cli(a.scenario, a.agent, a.steps, a.seed)
     if a.learner:
         return bench_learner_cli(a.scenario, a.agent, a.steps, a.seed)
     return bench_env(a.scenario, a.steps, a.seed)
@@ -306,6 +308,12 @@ def build_parser() -> argparse.ArgumentParser:
         action="store_true",
         help="measure A3C with 1 and 2 workers against the bare env (default: off, the env "
         "against raw SUMO)",
+    )
+    be.add_argument(
+        "--breakdown",
+        action="store_true",
+        help="where a training step's time goes: the worker loop of the agent in this "
+        "process, µs per step per part (default: off)",
     )
     be.set_defaults(func=_bench)
 

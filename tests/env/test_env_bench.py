@@ -23,3 +23,16 @@ def test_env_bench_figures() -> None:
     assert r["floor_over_raw"] == pytest.approx(floor / raw, abs=1e-3)
     assert r["env_over_floor"] == pytest.approx(env / floor, abs=1e-3)
     assert r["reset_ms"] > 0  # a duration; how long is the benchmark's business, not a test's
+
+
+def test_the_step_breakdown_command(capsys: pytest.CaptureFixture[str]) -> None:
+    import json
+
+    from sumo_rl_drive.a3c.breakdown import PART_LABELS
+    from sumo_rl_drive.cli import main
+
+    assert main(["bench", "--breakdown", "--steps", "300", "--agent", "a3c-road-frame"]) == 0
+    r = json.loads(capsys.readouterr().out.strip().splitlines()[-1])
+    assert set(PART_LABELS) <= set(r)
+    assert r["env_sim"] > 0 and r["env_python"] > 0 and r["update"] > 0  # all measured
+    assert sum(r[k] for k in PART_LABELS) == pytest.approx(r["total"], rel=1e-6)

@@ -21,7 +21,6 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-import pandas as pd
 import torch
 
 from sumo_rl_drive import output_files
@@ -174,6 +173,8 @@ def _previous(path: Path) -> tuple[int | None, tuple[int, float] | None]:
     """The last evaluated step and the best score of an (already repaired) evaluations.csv."""
     if not path.is_file():
         return None, None
+    import pandas as pd  # here: the workers import this module and need no pandas
+
     table = pd.read_csv(path)
     if table.empty:
         return None, None

@@ -11,6 +11,7 @@ scenario's reward.
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from functools import lru_cache
 from pathlib import Path
 from typing import Any
@@ -18,13 +19,15 @@ from typing import Any
 import gymnasium as gym
 import numpy as np
 
+from sumo_rl_drive.builtin import DEFAULT_SCENARIO, resolve_scenario
 from sumo_rl_drive.env.observation import (
     OBS_CLIP,
     OBS_SIZE,
     Surroundings,
-    build_observation,
     lateral_sign,
-    surroundings,
+    nearest_cars,
+    observation_vector,
+    surroundings_of,
     wrap_angle,
 )
 from sumo_rl_drive.env.settings import ACTION_FRAMES, EGO_DRIVERS, ActionFrame, EgoDriver
@@ -70,7 +73,7 @@ class HighwayCruiseEnv(gym.Env[np.ndarray, np.ndarray]):
 
     def __init__(
         self,
-        scenario: str | Path | Scenario = "routes/highway.yaml",
+        scenario: str | Path | Scenario = DEFAULT_SCENARIO,
         render_mode: str | None = None,
         ego_driver: EgoDriver = "policy",
         action_frame: ActionFrame = "vehicle",
@@ -82,7 +85,11 @@ class HighwayCruiseEnv(gym.Env[np.ndarray, np.ndarray]):
         ``"road"`` is a curvature feed-forward, as lateral controllers of real cars have).
         ``info["accel_y"]`` and the reward see the total.
         """
-        self.scenario = scenario if isinstance(scenario, Scenario) else load_scenario(scenario)
+        self.scenario = (  # a file, or a shipped name (sumo_rl_drive/builtin.py)
+            scenario
+            if isinstance(scenario, Scenario)
+            else load_scenario(resolve_scenario(scenario))
+        )
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
             raise ValueError(
                 f"render_mode {render_mode!r}: allowed {self.metadata['render_modes']}"
@@ -160,10 +167,13 @@ class HighwayCruiseEnv(gym.Env[np.ndarray, np.ndarray]):
                 "the episode has ended (the last step terminated or truncated): "
                 "call reset() before step()"
             )
-        act = np.asarray(action, dtype=float).reshape(-1)
-        if act.shape != (2,):
-            raise ValueError(f"action must have shape (2,), got {np.shape(action)}")
-        u_x, u_y = act.tolist()
+        if type(action) is np.ndarray and action.shape == (2,) and action.dtype.kind == "f":
+            u_x, u_y = action.tolist()  # the common case, as the general one converts it
+        else:
+            act = np.asarray(action, dtype=float).reshape(-1)
+            if act.shape != (2,):
+                raise ValueError(f"action must have shape (2,), got {np.shape(action)}")
+            u_x, u_y = act.tolist()
         if not (math.isfinite(u_x) and math.isfinite(u_y)):
             raise ValueError(f"action must be finite, got {[u_x, u_y]}")
         a_x = min(max(u_x, -1.0), 1.0) * self._scale_x  # clipped to [-1, 1], then [m/s²]
@@ -200,32 +210,40 @@ class HighwayCruiseEnv(gym.Env[np.ndarray, np.ndarray]):
         self, snap: Snapshot, a_x: float, a_y: float
     ) -> tuple[np.ndarray, float, dict[str, Any]]:
         state = self.ego.state
+        geometry = self.geometry
         # after the first step the car is within a few metres of where it was
-        proj = self.geometry.project(state.x, state.y, self._ring_s if self._steps else None)
+        proj = geometry.project(state.x, state.y, self._ring_s if self._steps else None)
         self._ring_s = proj.s
-        p = self.geometry.lane_offset(proj.d)
+        p = geometry.lane_offset(proj.d)
         lane = 0 if p < 0 else 1
-        near = surroundings(state, self.params.length, lane, snap.cars)
-        obs = build_observation(self.geometry, state, proj, near)
+        length = self.params.length
+        cars = nearest_cars(state, length, lane, snap.cars)
+        ids, xs, ys, rel_speed, _, _ = cars
+        near = surroundings_of(cars)
+        velocity = state.velocity
+        obs = observation_vector(geometry, state, proj, xs, ys, rel_speed, velocity)
         heading_error = wrap_angle(state.yaw - proj.road_heading)
-        collision = snap.sumo_collision or self._overlaps(state, near, snap)
-        lo, hi = lateral_extent(proj.d, heading_error, self.params.length, self.params.width)
-        edge_margin = min(lo + self.geometry.half_width, self.geometry.half_width - hi)
+        collision = snap.sumo_collision or self._overlaps(state, ids, xs, ys, snap)
+        lo, hi = lateral_extent(proj.d, heading_error, length, self.params.width)
+        half_width = geometry.half_width
+        edge_margin = min(lo + half_width, half_width - hi)
         offroad = edge_margin < 0
-        data = StepData(
-            speed_kmh=state.v_x * KMH_PER_MS,
-            lateral_speed=state.v_y,
-            lane_offset=p,
-            heading_error=heading_error,
-            accel_x=a_x,
-            accel_y=a_y,
-            prev_accel_x=self._prev_accel[0],
-            prev_accel_y=self._prev_accel[1],
-            dt=self.dt,
-            others_xy=near.xy,
-            others_rel_speed=near.rel_speed,
-            leader_gap_m=near.leader_gap_m,
-            edge_margin_m=edge_margin,
+        v_x, v_y = velocity
+        prev_accel_x, prev_accel_y = self._prev_accel
+        data = StepData(  # by position: a third faster than by keyword, every step
+            v_x * KMH_PER_MS,  # speed_kmh
+            v_y,  # lateral_speed
+            p,  # lane_offset
+            heading_error,
+            a_x,  # accel_x
+            a_y,  # accel_y
+            prev_accel_x,
+            prev_accel_y,
+            self.dt,
+            near.xy,  # others_xy
+            near.rel_speed,  # others_rel_speed
+            near.leader_gap_m,
+            edge_margin,  # edge_margin_m
         )
         terms = self.reward_spec.evaluate(data)
         self._snapshot, self._near = snap, near
@@ -287,10 +305,19 @@ class HighwayCruiseEnv(gym.Env[np.ndarray, np.ndarray]):
         u_y = min(max(float(action[1]), -1.0), 1.0)
         return u_y * self._scale_y + self.frame_lateral_accel()
 
-    def _overlaps(self, state: VehicleState, near: Surroundings, snap: Snapshot) -> bool:
+    def _overlaps(
+        self,
+        state: VehicleState,
+        ids: Sequence[str],
+        xs: Sequence[float],
+        ys: Sequence[float],
+        snap: Snapshot,
+    ) -> bool:
+        """Whether the ego's footprint overlaps an observed car's (ego-frame centres
+        ``xs``, ``ys`` of the cars ``ids``, nearest first)."""
         reach = (self.params.length + CAR_LENGTH_M) / 2 + 1.0
         ego = (state.x, state.y, state.yaw, self.params.length, self.params.width)
-        for vid, (x, y) in zip(near.ids, near.xy, strict=False):
+        for vid, x, y in zip(ids, xs, ys, strict=True):
             if abs(x) < reach and abs(y) < 3.0:
                 car = snap.cars[vid]
                 cx, cy = centre_of(car.x, car.y, car.heading)

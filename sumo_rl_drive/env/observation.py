@@ -23,12 +23,13 @@ env mirrors the lateral action to match). In left-hand traffic nothing changes.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from collections.abc import Sequence
+from typing import NamedTuple
 
 import numpy as np
 
 from sumo_rl_drive.sim.bridge import CarState
-from sumo_rl_drive.sim.cars import CAR_LENGTH_M
+from sumo_rl_drive.sim.cars import CAR_LENGTH_M, centre_of
 from sumo_rl_drive.sim.road import Projection, RoadGeometry
 from sumo_rl_drive.vehicle.model import VehicleState
 
@@ -51,9 +52,9 @@ Y_SCALE = 7.0  # [m]
 REL_SPEED_SCALE = 20.0  # [m/s]
 
 
-@dataclass(frozen=True)
-class Surroundings:
-    """The observed cars in the ego frame, nearest first, plus the leader gap."""
+class Surroundings(NamedTuple):
+    """The observed cars in the ego frame, nearest first, plus the leader gap (an
+    immutable named tuple: built every step)."""
 
     ids: tuple[str, ...]
     xy: np.ndarray  # (n, 2) centre offsets in the ego frame (x forward, y left) [m]
@@ -73,52 +74,108 @@ def wrap_angle(a: float) -> float:
     return (a + math.pi) % (2 * math.pi) - math.pi
 
 
+_PI, _TWO_PI = math.pi, 2 * math.pi  # wrap_angle's constants, for the inlined copies
+
+
+NearCars = tuple[
+    tuple[str, ...], tuple[float, ...], tuple[float, ...], tuple[float, ...], tuple[int, ...], float
+]
+"""``(ids, x, y, rel_speed, lanes, leader_gap_m)``: :class:`Surroundings` as plain values."""
+
+
+def nearest_cars(
+    ego: VehicleState, ego_length: float, ego_lane: int, cars: dict[str, CarState]
+) -> NearCars:
+    """:func:`surroundings` as plain tuples of floats (what the env steps with)."""
+    c, s = math.cos(ego.yaw), math.sin(ego.yaw)
+    ex, ey, speed = ego.x, ego.y, ego.speed
+    reach2 = CAR_RANGE_M * CAR_RANGE_M
+    half_lengths = (ego_length + CAR_LENGTH_M) / 2
+    rows: list[tuple[float, str, float, float, float, int]] = []
+    append = rows.append
+    gap = math.inf  # from every car in range, not only the N_CARS observed
+    for vid, (fx, fy, heading, car_speed, lane) in cars.items():
+        cx, cy = centre_of(fx, fy, heading)
+        cx -= ex
+        cy -= ey
+        dist2 = cx * cx + cy * cy
+        if dist2 <= reach2:
+            x = c * cx + s * cy
+            if lane == ego_lane and x > 0 and x - half_lengths < gap:
+                gap = x - half_lengths  # min(gap, x - half_lengths)
+            append((dist2, vid, x, -s * cx + c * cy, car_speed - speed, lane))
+    if not rows:
+        return (), (), (), (), (), gap
+    rows.sort()
+    _, ids, xs, ys, rel, lanes = zip(*rows[:N_CARS], strict=True)
+    return ids, xs, ys, rel, lanes, gap
+
+
+def surroundings_of(near: NearCars) -> Surroundings:
+    """The :class:`Surroundings` of :func:`nearest_cars`'s values."""
+    ids, xs, ys, rel, lanes, gap = near
+    if not ids:
+        return Surroundings((), np.zeros((0, 2)), np.zeros(0), (), gap)
+    values = np.array((xs, ys, rel))  # one array; xy is a (transposed) view of it
+    return Surroundings(ids, values[:2].T, values[2], lanes, gap)
+
+
 def surroundings(
     ego: VehicleState, ego_length: float, ego_lane: int, cars: dict[str, CarState]
 ) -> Surroundings:
     """The ``N_CARS`` nearest cars within ``CAR_RANGE_M`` of the ego's centre."""
-    c, s = math.cos(ego.yaw), math.sin(ego.yaw)
-    rows = []
-    half_car = CAR_LENGTH_M / 2
-    for vid, car in cars.items():
-        cx = car.x - half_car * math.cos(car.heading) - ego.x
-        cy = car.y - half_car * math.sin(car.heading) - ego.y
-        dist2 = cx * cx + cy * cy
-        if dist2 <= CAR_RANGE_M * CAR_RANGE_M:
-            rows.append(
-                (dist2, vid, c * cx + s * cy, -s * cx + c * cy, car.speed - ego.speed, car.lane)
-            )
-    rows.sort()
-    gap = math.inf  # from every car in range, not only the N_CARS observed
-    for _, _, x, _, _, lane in rows:
-        if lane == ego_lane and x > 0:
-            gap = min(gap, x - (ego_length + CAR_LENGTH_M) / 2)
-    rows = rows[:N_CARS]
-    n = len(rows)
-    xy = np.array([[r[2], r[3]] for r in rows], dtype=float).reshape(n, 2)
-    rel = np.array([r[4] for r in rows], dtype=float)
-    return Surroundings(tuple(r[1] for r in rows), xy, rel, tuple(r[5] for r in rows), gap)
+    return surroundings_of(nearest_cars(ego, ego_length, ego_lane, cars))
 
 
 def build_observation(
     geometry: RoadGeometry, ego: VehicleState, proj: Projection, near: Surroundings
 ) -> np.ndarray:
     """The scaled observation vector, float32 of shape (OBS_SIZE,)."""
-    side = lateral_sign(geometry)
-    obs = np.zeros(OBS_SIZE, dtype=np.float32)
-    obs[0] = side * wrap_angle(ego.yaw - proj.road_heading) / HEADING_SCALE
-    obs[1] = ego.v_x / VX_SCALE
-    obs[2] = side * ego.v_y / VY_SCALE
-    obs[3] = geometry.lane_offset(proj.d)
-    rays = geometry.ray_distances(ego.x, ego.y, ego.yaw, RAY_ANGLES, RAY_RANGE_M, s=proj.s)
-    obs[4 : 4 + N_RAYS] = (rays if side > 0 else rays[::-1]) / RAY_RANGE_M
-    n = len(near.ids)
-    if n:
-        cars = np.zeros((n, 4))
-        cars[:, 0] = 1.0
-        cars[:, 1] = near.xy[:, 0] / X_SCALE
-        cars[:, 2] = side * near.xy[:, 1] / Y_SCALE
-        cars[:, 3] = near.rel_speed / REL_SPEED_SCALE
-        obs[4 + N_RAYS : 4 + N_RAYS + 4 * n] = cars.ravel()
-    np.clip(obs, -OBS_CLIP, OBS_CLIP, out=obs)
-    return obs
+    xs, ys = near.xy.T.tolist()
+    return observation_vector(geometry, ego, proj, xs, ys, near.rel_speed.tolist())
+
+
+def observation_vector(
+    geometry: RoadGeometry,
+    ego: VehicleState,
+    proj: Projection,
+    xs: Sequence[float],
+    ys: Sequence[float],
+    rel_speed: Sequence[float],
+    velocity: tuple[float, float] | None = None,
+) -> np.ndarray:
+    """:func:`build_observation` from the observed cars' values as plain floats
+    (``velocity``: ``ego.velocity`` if the caller has it already)."""
+    side = 1.0 if geometry.lefthand else -1.0  # lateral_sign(geometry)
+    v_x, v_y = ego.velocity if velocity is None else velocity
+    rays = geometry.ray_distance_list(ego.x, ego.y, ego.yaw, RAY_ANGLES, RAY_RANGE_M, s=proj.s)
+    heading_error = (ego.yaw - proj.road_heading + _PI) % _TWO_PI - _PI  # wrap_angle
+    # clipped to ±OBS_CLIP here, in float64, as np.clip would clip the float32 values
+    # (rounding to float32 keeps the order, and ±OBS_CLIP is exact), where a value can
+    # reach it: rays lie in [0, 1], |x| / X_SCALE <= 2 (cars within 200 m)
+    hi, lo = OBS_CLIP, -OBS_CLIP
+    head = side * heading_error / HEADING_SCALE
+    v_x = v_x / VX_SCALE
+    v_y = side * v_y / VY_SCALE
+    p = geometry.lane_offset(proj.d)
+    values = [
+        hi if head > hi else (lo if head < lo else head),
+        hi if v_x > hi else (lo if v_x < lo else v_x),
+        hi if v_y > hi else (lo if v_y < lo else v_y),
+        hi if p > hi else (lo if p < lo else p),
+    ]
+    values += [r / RAY_RANGE_M for r in (rays if side > 0 else rays[::-1])]
+    for x, y, dv in zip(xs, ys, rel_speed, strict=True):
+        y = side * y / Y_SCALE
+        dv = dv / REL_SPEED_SCALE
+        values += (
+            1.0,
+            x / X_SCALE,
+            hi if y > hi else (lo if y < lo else y),
+            hi if dv > hi else (lo if dv < lo else dv),
+        )
+    values += _ZEROS[len(values) :]
+    return np.array(values, dtype=np.float32)  # float64 -> float32, as numpy rounds
+
+
+_ZEROS = [0.0] * OBS_SIZE

@@ -17,10 +17,10 @@ scalar closure.
 
 from __future__ import annotations
 
+import inspect
 import math
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
-from functools import partial
 from typing import Any, overload
 
 import numpy as np
@@ -33,47 +33,61 @@ ParamValue = float | tuple[float, ...]
 # --- scalar kernels (validated params, plain math: the env hot path) -------------------------
 
 
-def _gauss(d: float, alpha: float) -> float:
-    # d*d, not d**2: float ** raises OverflowError for huge d, multiplication gives inf.
-    return math.exp(-(d * d) / alpha)
+# Each Gaussian piece is exp(-(d * d) / alpha), written out (a call less per term and
+# step); d*d, not d**2: float ** raises OverflowError for huge d, multiplication gives inf.
+_exp = math.exp
 
 
 def _target_s(f: float, o: float, alpha: float) -> float:
-    return _gauss(f - o, alpha)
+    d = f - o
+    return _exp(-(d * d) / alpha)
 
 
 def _asymmetric_target_s(f: float, o: float, alpha_below: float, alpha_above: float) -> float:
-    return _gauss(f - o, alpha_below if f < o else alpha_above)
+    d = f - o
+    return _exp(-(d * d) / (alpha_below if f < o else alpha_above))
 
 
 def _lower_threshold_s(f: float, tau: float, alpha: float) -> float:
-    return _gauss(f - tau, alpha) if f < tau else 1.0
+    if f < tau:
+        d = f - tau
+        return _exp(-(d * d) / alpha)
+    return 1.0
 
 
 def _upper_threshold_s(f: float, tau: float, alpha: float) -> float:
-    return 1.0 if f < tau else _gauss(f - tau, alpha)
+    if f < tau:
+        return 1.0
+    d = f - tau
+    return _exp(-(d * d) / alpha)
 
 
 def _band_s(
     f: float, tau_low: float, tau_high: float, alpha_low: float, alpha_high: float
 ) -> float:
     if f < tau_low:
-        return _gauss(f - tau_low, alpha_low)
+        d = f - tau_low
+        return _exp(-(d * d) / alpha_low)
     if f < tau_high:
         return 1.0
-    return _gauss(f - tau_high, alpha_high)
+    d = f - tau_high
+    return _exp(-(d * d) / alpha_high)
 
 
 def _two_targets_s(
     f: float, o1: float, o2: float, alphas: tuple[float, ...], k1: float, k2: float
 ) -> float:
     if f < o1:
-        return _gauss(f - o1, alphas[0])
+        d = f - o1
+        return _exp(-(d * d) / alphas[0])
     if f < 0.5 * (o1 + o2):
-        return (1.0 - k2) * _gauss(f - o1, alphas[1]) + k2
+        d = f - o1
+        return (1.0 - k2) * _exp(-(d * d) / alphas[1]) + k2
     if f < o2:
-        return (k1 - k2) * _gauss(f - o2, alphas[2]) + k2
-    return k1 * _gauss(f - o2, alphas[3])
+        d = f - o2
+        return (k1 - k2) * _exp(-(d * d) / alphas[2]) + k2
+    d = f - o2
+    return k1 * _exp(-(d * d) / alphas[3])
 
 
 # --- array kernels ---------------------------------------------------------------------------
@@ -204,8 +218,16 @@ class EvalFunction:
         return out
 
     def bind(self, params: Mapping[str, ParamValue]) -> Callable[[float], float]:
-        """A scalar closure ``f -> e(f)`` for params already returned by :meth:`validate`."""
-        return partial(self.scalar, **params)
+        """A scalar closure ``f -> e(f)`` for params already returned by :meth:`validate`
+        (positional arguments: a call costs half a ``partial`` with keywords)."""
+        scalar = self.scalar
+        names = list(inspect.signature(scalar).parameters)[1:]  # after f
+        args = tuple(params[name] for name in names)
+
+        def bound(f: float) -> float:
+            return scalar(f, *args)
+
+        return bound
 
     @overload
     def __call__(self, f: float, **params: Any) -> float: ...

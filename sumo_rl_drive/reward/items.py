@@ -15,6 +15,7 @@ from __future__ import annotations
 import math
 from collections.abc import Callable
 from dataclasses import dataclass
+from operator import attrgetter
 
 import numpy as np
 
@@ -70,16 +71,24 @@ def _jerk(accel: float, prev: float, dt: float) -> float:
     return (accel - prev) / dt
 
 
+def _xy_rows(xy: np.ndarray) -> list[list[float]]:
+    """``others_xy`` as ``[x, y]`` rows of plain floats (fast one by one)."""
+    pairs = xy.ndim == 2 and xy.shape[1] == 2
+    rows: list[list[float]] = (xy if pairs else xy.reshape(-1, 2)).tolist()
+    return rows
+
+
 def _others(data: StepData) -> zip[tuple[list[float], float]]:
     """The observed cars as ``([x, y], Δv)`` pairs, plain floats (fast one by one)."""
-    xy = data.others_xy.reshape(-1, 2).tolist()
-    return zip(xy, data.others_rel_speed.reshape(-1).tolist(), strict=True)
+    rel = data.others_rel_speed
+    rel_list = (rel if rel.ndim == 1 else rel.reshape(-1)).tolist()
+    return zip(_xy_rows(data.others_xy), rel_list, strict=True)
 
 
 def risk(data: StepData) -> float:
     """``Σ_k exp(-(x_k²/400 + y_k²/3))`` over the observed cars [1]; 0 with none."""
     total = 0.0
-    for x, y in data.others_xy.reshape(-1, 2).tolist():
+    for x, y in _xy_rows(data.others_xy):
         total += math.exp(-(x * x / 400.0 + y * y / 3.0))
     return total
 
@@ -140,24 +149,30 @@ def rear_closing_lateral_m(data: StepData) -> float:
     return best
 
 
+def _field(name: str) -> Callable[[StepData], float]:
+    """The item that is a field of :class:`StepData` as it is (a C-level getter)."""
+    getter: Callable[[StepData], float] = attrgetter(name)
+    return getter
+
+
 ITEMS: dict[str, Item] = {
     it.name: it
     for it in (
-        Item("speed_kmh", "ego speed v_x along its heading", "km/h", lambda d: d.speed_kmh),
-        Item("lateral_speed", "ego speed v_y across its heading", "m/s", lambda d: d.lateral_speed),
+        Item("speed_kmh", "ego speed v_x along its heading", "km/h", _field("speed_kmh")),
+        Item("lateral_speed", "ego speed v_y across its heading", "m/s", _field("lateral_speed")),
         Item(
             "lane_offset",
             "track position p: -1/+1 traveling-/passing-side road edge, lanes at ±0.5",
             "1",
-            lambda d: d.lane_offset,
+            _field("lane_offset"),
         ),
-        Item("heading_error", "ego heading minus road direction", "rad", lambda d: d.heading_error),
-        Item("accel_x", "actor's longitudinal acceleration output", "m/s²", lambda d: d.accel_x),
+        Item("heading_error", "ego heading minus road direction", "rad", _field("heading_error")),
+        Item("accel_x", "actor's longitudinal acceleration output", "m/s²", _field("accel_x")),
         Item(
             "accel_y",
             "lateral acceleration asked of the controller (actor output, + v²κ in the road frame)",
             "m/s²",
-            lambda d: d.accel_y,
+            _field("accel_y"),
         ),
         Item(
             "jerk_x",
@@ -176,13 +191,13 @@ ITEMS: dict[str, Item] = {
             "leader_gap_m",
             "bumper-to-bumper gap to the car ahead in lane (inf if none)",
             "m",
-            lambda d: d.leader_gap_m,
+            _field("leader_gap_m"),
         ),
         Item(
             "edge_margin_m",
             "ego footprint to the nearer road edge (< 0 once over it)",
             "m",
-            lambda d: d.edge_margin_m,
+            _field("edge_margin_m"),
         ),
         Item(
             "time_headway_s",

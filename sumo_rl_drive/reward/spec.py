@@ -138,7 +138,10 @@ class RewardSpec:
 
     def evaluate(self, data: StepData) -> RewardTerms:
         """Compute each used item once, evaluate every term, and multiply."""
-        items = {name: float(compute(data)) for name, compute in self._items}
+        items = {}
+        for name, compute in self._items:
+            value = compute(data)
+            items[name] = value if type(value) is float else float(value)
         evaluation: dict[str, float] = {}
         r_tmp = 1.0
         for label, item, fn in self._evals:

@@ -13,10 +13,11 @@ import math
 import tempfile
 import time
 import weakref
-from dataclasses import dataclass
+from collections.abc import Callable
+from operator import itemgetter
 from pathlib import Path
 from types import TracebackType
-from typing import Any
+from typing import Any, NamedTuple
 
 from sumo_rl_drive.errors import SimulationError
 from sumo_rl_drive.scenario import Scenario
@@ -38,9 +39,9 @@ CONTEXT_RANGE_M = 200.0
 _active: weakref.ref[SumoBridge] | None = None
 
 
-@dataclass(frozen=True)
-class CarState:
-    """A background car as SUMO reports it."""
+class CarState(NamedTuple):
+    """A background car as SUMO reports it (an immutable named tuple: the bridge builds
+    one per car every step, a tenth of a frozen dataclass's cost)."""
 
     x: float  # front bumper, world frame [m]
     y: float  # [m]
@@ -49,8 +50,7 @@ class CarState:
     lane: int  # SUMO lane index (0 traveling, 1 passing)
 
 
-@dataclass(frozen=True)
-class Snapshot:
+class Snapshot(NamedTuple):
     """What SUMO tells after one step."""
 
     time: float  # simulation time [s]
@@ -87,6 +87,7 @@ class SumoBridge:
         self._sumo: Any = None  # the libsumo module while running
         self._tmp: tempfile.TemporaryDirectory[str] | None = None
         self._vars: list[int] = []
+        self._values: Callable[[dict[int, Any]], Any] | None = None  # set by start()
         self._subscribed = False
         self.sumo_drives_ego = sumo_drives_ego
 
@@ -137,6 +138,7 @@ class SumoBridge:
         self._subscribed = False
         c = libsumo.constants
         self._vars = [c.VAR_POSITION, c.VAR_ANGLE, c.VAR_SPEED, c.VAR_LANE_INDEX]
+        self._values = itemgetter(*self._vars)  # a result's values, in that order
 
     def _args(self, seed: int) -> list[str]:
         assert self._tmp is not None
@@ -264,11 +266,14 @@ class SumoBridge:
             now = ls.simulation.getTime()
         except ls.TraCIException as e:
             raise SimulationError(f"SUMO failed during a step: {e}") from None
-        pos, ang, spd, lane = self._vars
-        cars = {
-            vid: CarState(r[pos][0], r[pos][1], heading_from_sumo(r[ang]), r[spd], r[lane])
-            for vid, r in raw.items()
-        }
+        new, radians = tuple.__new__, math.radians  # CarState(...) without its __new__ call
+        values = self._values
+        assert values is not None  # running: start() set it
+        cars: dict[str, CarState] = {}
+        for vid, r in raw.items():
+            (x, y), angle, speed, lane = values(r)
+            # the heading as heading_from_sumo computes it
+            cars[vid] = new(CarState, (x, y, radians(90.0 - angle), speed, lane))
         ego = cars.pop(EGO_ID, None)
         return Snapshot(now, cars, collided, ego if self.sumo_drives_ego else None)
 

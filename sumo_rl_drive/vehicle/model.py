@@ -157,6 +157,12 @@ class VehicleState:
         """Leftward component of the CG velocity in the local frame [m/s]."""
         return self.speed * math.sin(self.beta)
 
+    @property
+    def velocity(self) -> tuple[float, float]:
+        """``(v_x, v_y)`` [m/s] with one slip-angle computation for both (the same values)."""
+        beta = math.atan(self.cg_ratio * math.tan(self.steer))
+        return self.speed * math.cos(beta), self.speed * math.sin(beta)
+
 
 class VehicleModel(Protocol):
     """What the ego needs from a car model; implement this to plug in another car."""

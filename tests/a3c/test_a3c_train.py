@@ -62,8 +62,10 @@ def _check_reports(out: Path, steps: int) -> tuple[list[dict[str, str]], list[di
     header, learner = _csv(out / "learner.csv")
     assert header == list(LEARNER_COLUMNS)
     assert [int(r["global_step"]) for r in learner] == marks  # one row per progress row
-    assert all(int(r["updates"]) > 0 for r in learner)
-    for r in learner:
+    # a window the trainer's 50 ms ticks passed over quickly can hold no update's message
+    with_updates = [r for r in learner if int(r["updates"]) > 0]
+    assert len(with_updates) >= len(learner) / 2
+    for r in with_updates:
         assert float(r["skipped_fraction"]) == 0.0
         assert float(r["entropy"]) > 0 and float(r["actor_grad_norm"]) > 0
     return episodes, progress

@@ -26,6 +26,9 @@ RETURN_PNG = "return.png"  # `report DIR`: episode return over the global step
 COLLISIONS_PNG = "collisions.png"  # `report DIR`: collisions per 1000 s simulated
 LEARNER_PNG = "learner.png"  # `report DIR`: the learner's curves from learner.csv
 
+RUN_OUTPUTS = (CHECKPOINT, EPISODES, PROGRESS, LEARNER, EVALUATIONS, BEST, TENSORBOARD)
+"""What marks a folder as holding a run: a fresh run refuses it (``--resume`` continues it)."""
+
 # an evaluation folder (``evaluate --out DIR``)
 EVALUATION = "evaluation.csv"  # one row per episode: the behaviour metrics
 SUMMARY = "summary.csv"  # mean and std of each metric per policy

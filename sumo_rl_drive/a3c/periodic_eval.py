@@ -6,14 +6,15 @@ spawned process, so training goes on meanwhile; at most one evaluation runs at a
 Each result is a row per scenario in ``evaluations.csv``; when an evaluation beats the
 best so far, its snapshot becomes ``best.pt`` (atomically).
 
-Best, by :func:`score`: the fewest collisions plus off-road ends over all the evaluated
-episodes, then the highest mean return (the mean over the scenarios of their mean
+Best, by :func:`score`: the smallest share of the evaluated episodes ending in a collision
+or off the road, then the highest mean return (the mean over the scenarios of their mean
 returns). A tie keeps the earlier snapshot.
 """
 
 from __future__ import annotations
 
 import dataclasses
+import signal
 import sys
 from collections.abc import Callable, Sequence
 from concurrent.futures import Future, ProcessPoolExecutor
@@ -81,10 +82,16 @@ class PeriodicEvaluation:
             raise ValueError(f"PeriodicEvaluation.every must be >= 1, got {self.every}")
 
 
-def score(results: Sequence[EvalResult | EvaluationRow]) -> tuple[int, float]:
-    """Lower is better: (collisions + off-road ends, minus the mean of the mean returns)."""
+def score(results: Sequence[EvalResult | EvaluationRow]) -> tuple[float, float]:
+    """Lower is better: (the share of the episodes that ended in a collision or off the
+    road, minus the mean of the scenarios' mean returns). A share, so that evaluations with
+    other episode counts (a resumed run's new settings) still compare."""
     bad = sum(r.collisions + r.offroad for r in results)
-    return bad, -sum(r.mean_return for r in results) / max(len(results), 1)
+    episodes = max(sum(r.episodes for r in results), 1)
+    return bad / episodes, -sum(r.mean_return for r in results) / max(len(results), 1)
+
+
+FINAL_WAIT_S = 900.0  # the longest the end of a run waits for an evaluation [s]
 
 
 class EvaluationRunner:
@@ -98,16 +105,21 @@ class EvaluationRunner:
         sizes: tuple[int, int],
         start_step: int,
         ctx: Any,
+        wall_clock: Callable[[], float],
         stream: ScalarStream | None = None,
     ) -> None:
         self._config, self._out, self._agent, self._sizes = config, out_dir, agent, sizes
         self._log = CsvLog(out_dir / output_files.EVALUATIONS, EVALUATION_COLUMNS)
-        self._pool = ProcessPoolExecutor(max_workers=1, mp_context=ctx)
-        self._pending: tuple[int, dict[str, Any], Future[Sequence[EvalResult]]] | None = None
+        self._pool = ProcessPoolExecutor(  # the trainer handles Ctrl-C and stops it
+            max_workers=1, mp_context=ctx, initializer=_ignore_sigint
+        )
+        # (global step, snapshot payload, wall time at the snapshot [s], the evaluation)
+        self._pending: tuple[int, dict[str, Any], float, Future[Sequence[EvalResult]]] | None = None
         self.last_step, self.best = _previous(out_dir / output_files.EVALUATIONS)
-        self.next_step = max(start_step // config.every + 1, 1) * config.every
+        self.next_step = (start_step // config.every + 1) * config.every
         self.failed = False
         self._stream = stream
+        self._wall_clock = wall_clock  # the run's cumulative wall time [s]
 
     def maybe_start(self, global_step: int, snapshot: Callable[[], dict[str, Any] | None]) -> None:
         """Start an evaluation of ``snapshot()`` (a checkpoint payload) if one is due."""
@@ -116,14 +128,15 @@ class EvaluationRunner:
         self.next_step = (global_step // self._config.every + 1) * self._config.every
         self._start(global_step, snapshot)
 
-    def poll(self, wall_time_s: float, wait: bool = False) -> None:
-        """Write the finished evaluation's rows (with ``wait``: wait for it)."""
-        if self._pending is None or not (wait or self._pending[2].done()):
+    def poll(self, wait: bool = False) -> None:
+        """Write the finished evaluation's rows (with ``wait``: wait for it, at most
+        :data:`FINAL_WAIT_S`)."""
+        if self._pending is None or not (wait or self._pending[3].done()):
             return
-        step, payload, future = self._pending
+        step, payload, wall_time_s, future = self._pending
         self._pending = None
         try:
-            results = list(future.result())
+            results = list(future.result(timeout=FINAL_WAIT_S if wait else None))
         except Exception as exc:  # the evaluation's process or env failed: training goes on
             first = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
             print(
@@ -142,21 +155,18 @@ class EvaluationRunner:
             self.best = score(results)
             write_payload(self._out / output_files.BEST, payload)
 
-    def finish(
-        self,
-        global_step: int,
-        snapshot: Callable[[], dict[str, Any] | None],
-        wall_clock: Callable[[], float],
-    ) -> None:
+    def finish(self, global_step: int, snapshot: Callable[[], dict[str, Any] | None]) -> None:
         """At the end of the run: collect the running evaluation, then evaluate the final
         weights unless that step was just evaluated."""
-        self.poll(wall_clock(), wait=True)
+        self.poll(wait=True)
         if not self.failed and self.last_step != global_step:
             self._start(global_step, snapshot)
-            self.poll(wall_clock(), wait=True)
+            self.poll(wait=True)
 
     def close(self) -> None:
         """Stop the evaluation process (a running evaluation is abandoned) and the log."""
+        for process in list((getattr(self._pool, "_processes", None) or {}).values()):
+            process.terminate()  # shutdown() alone would wait for a running evaluation
         self._pool.shutdown(wait=False, cancel_futures=True)
         self._log.close()
 
@@ -166,10 +176,14 @@ class EvaluationRunner:
             return
         actor = payload["actor"]
         future = self._pool.submit(self._config.evaluator, actor, self._agent, *self._sizes)
-        self._pending = (global_step, payload, future)
+        self._pending = (global_step, payload, self._wall_clock(), future)
 
 
-def _previous(path: Path) -> tuple[int | None, tuple[int, float] | None]:
+def _ignore_sigint() -> None:
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+
+
+def _previous(path: Path) -> tuple[int | None, tuple[float, float] | None]:
     """The last evaluated step and the best score of an (already repaired) evaluations.csv."""
     if not path.is_file():
         return None, None
@@ -182,4 +196,4 @@ def _previous(path: Path) -> tuple[int | None, tuple[int, float] | None]:
         score([EvaluationRow(**row) for row in group.to_dict("records")])
         for _, group in table.groupby("global_step")
     )
-    return int(table["global_step"].max()), (int(best[0]), float(best[1]))
+    return int(table["global_step"].max()), (float(best[0]), float(best[1]))

@@ -118,8 +118,7 @@ def checkpoint_to_resume(config: TrainConfig, obs_size: int, action_size: int) -
     out.mkdir(parents=True, exist_ok=True)
     path = out / output_files.CHECKPOINT
     if not config.resume:
-        names = (output_files.CHECKPOINT, output_files.EPISODES, output_files.PROGRESS)
-        existing = [name for name in names if (out / name).exists()]
+        existing = [name for name in output_files.RUN_OUTPUTS if (out / name).exists()]
         if existing:
             raise ConfigError(
                 f"{out}: already holds a run ({', '.join(existing)}); "
@@ -170,7 +169,9 @@ def previous_init_record(out: Path) -> Any:
 
 
 def repair_reports(out: Path, progress: Progress) -> Progress:
-    """Cut both CSVs back to the checkpoint's global step; continue the episode numbering."""
+    """Cut the CSVs back to the checkpoint's global step (and drop a ``best.pt`` from an
+    evaluation past it, whose row goes too); continue the episode numbering."""
+    _drop_later_best(out / output_files.BEST, progress.global_step)
     try:
         repair_csv(out / output_files.EPISODES, EPISODE_COLUMNS, progress.global_step)
         repair_csv(out / output_files.PROGRESS, PROGRESS_COLUMNS, progress.global_step)
@@ -181,6 +182,19 @@ def repair_reports(out: Path, progress: Progress) -> Progress:
     last = last_value(out / output_files.EPISODES, "episode")
     episodes = max(progress.episodes, int(last) if last else 0)
     return dataclasses.replace(progress, episodes=episodes)
+
+
+def _drop_later_best(path: Path, step: int) -> None:
+    """Remove ``best.pt`` if it is from after ``step`` (or unreadable)."""
+    if not path.is_file():
+        return
+    try:
+        later = read_checkpoint(path).progress.global_step > step
+    except CheckpointError:
+        later = True
+    if later:
+        path.unlink()
+        print(f"a3c: removed {path}: its evaluation came after the checkpoint", file=sys.stderr)
 
 
 def write_run_config(

@@ -68,7 +68,8 @@ _LEARNER_MEANS = LEARNER_COLUMNS[3:-1]
 
 
 class RunStatistics:
-    """Writes ``episodes.csv`` and ``progress.csv`` of a training run from worker records.
+    """Writes ``episodes.csv``, ``progress.csv`` and ``learner.csv`` of a training run from
+    worker records (and their rows to the TensorBoard stream, if any).
 
     Episodes are numbered from ``episodes + 1`` in arrival order. A progress row is written
     when the global step reaches the next multiple of ``report_every`` (one row, at the

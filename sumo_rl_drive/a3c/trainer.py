@@ -3,11 +3,13 @@
 ``train(TrainConfig(...))`` builds the shared actor/critic and their SharedRMSprop
 optimizers in shared memory, starts one process per worker (``spawn`` by default: the
 SUMO env imports libsumo, which must not be forked), and supervises them. It is the only
-writer of ``config.yaml``, ``episodes.csv``, ``progress.csv`` and ``checkpoint.pt`` in
-``out_dir``, which it locks for the whole run. A worker that dies is logged on stderr and
-replaced; non-finite shared weights stop the run with :class:`TrainingError` and leave the
-last checkpoint as it was, and so does a write that fails (a full disk, a folder turned
-read-only): the message says the step ``--resume`` will start from.
+writer of the run folder's files (``config.yaml`` and
+:data:`~sumo_rl_drive.output_files.RUN_OUTPUTS`; evaluations run in their own process and
+their results come back to it), which it locks for the whole run. A worker that dies is
+logged on stderr and replaced; non-finite shared weights stop the run with
+:class:`TrainingError` and leave the last checkpoint as it was, and so does a write that
+fails (a full disk, a folder turned read-only): the message says the step ``--resume``
+will start from.
 
 The trainer builds one env with ``env_factory(seed)`` to read its spaces and closes it
 without calling ``reset`` (so an env should start its simulator in ``reset``, not
@@ -207,6 +209,7 @@ class _Session:
                 self.sizes,
                 start.global_step,
                 ctx,
+                self._wall_time,
                 self.stream,
             )
             if config.evaluation is not None
@@ -257,8 +260,8 @@ class _Session:
             if self._counts(gstep) != self.last_saved or not self.ckpt_path.exists():
                 self._save(gstep)
             if self.evals is not None:  # the final weights too, for best.pt
-                with self._writing(self.config.out_dir / output_files.EVALUATIONS):
-                    self.evals.finish(gstep, lambda: self._payload(gstep), self._wall_time)
+                with self._writing(self.config.out_dir):
+                    self.evals.finish(gstep, lambda: self._payload(gstep))
         except KeyboardInterrupt:
             self._save_on_stop("interrupted")
             raise
@@ -298,8 +301,8 @@ class _Session:
             row = self.stats.last_row
             bar.set_postfix(ret=row.mean_return, col_1000s=row.collisions_per_1000s, refresh=False)
         if self.evals is not None:
-            with self._writing(cfg.out_dir / output_files.EVALUATIONS):
-                self.evals.poll(self._wall_time())
+            with self._writing(cfg.out_dir):  # evaluations.csv or best.pt: the error names it
+                self.evals.poll()
                 self.evals.maybe_start(gstep, lambda: self._payload(gstep))
         if gstep >= self.next_ckpt:
             self._save(gstep)

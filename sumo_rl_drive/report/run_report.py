@@ -5,14 +5,15 @@ from __future__ import annotations
 from pathlib import Path
 
 import pandas as pd
-import yaml
 
 from sumo_rl_drive import output_files
+from sumo_rl_drive.config_files import read_yaml_mapping
 from sumo_rl_drive.errors import ConfigError
 
 
 def write_report(run_dir: Path) -> list[Path]:
-    """Training plots (return, collisions per 1000 s) and/or evaluation plots."""
+    """Training plots (return and collisions with the evaluation curves, the learner's
+    curves) and/or evaluation plots."""
     if not run_dir.is_dir():
         raise ConfigError(f"{run_dir}: no such folder")
     output_files.check_output_dir(run_dir, "report", create=False)  # the PNGs go there
@@ -55,6 +56,9 @@ def _evaluation_plots(run_dir: Path) -> list[Path]:
 def _network_of(run_dir: Path) -> tuple[Path | None, float]:
     meta = run_dir / output_files.EVALUATION_META
     if meta.exists():
-        info = yaml.safe_load(meta.read_text(encoding="utf-8"))
-        return Path(info["network"]), float(info["ring_length_m"])
+        info = read_yaml_mapping(meta, "evaluation record")
+        try:
+            return Path(info["network"]), float(info["ring_length_m"])
+        except (KeyError, TypeError, ValueError) as exc:
+            raise ConfigError(f"{meta}: no network / ring_length_m ({exc})") from None
     return None, 1770.0

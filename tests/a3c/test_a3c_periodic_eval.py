@@ -72,7 +72,11 @@ def test_the_rule_counts_crashes_first_then_return() -> None:
     fast_crash = EvalResult("a", 5, 900.0, 1, 0, 1.0, 120.0)
     offroad = EvalResult("a", 5, 900.0, 0, 1, 0.0, 120.0)
     assert score([safe_slow]) < score([fast_crash]) == score([offroad])
-    assert score([safe_slow, EvalResult("b", 5, 300.0, 0, 0, 0.0, 80.0)]) == (0, -200.0)
+    assert score([safe_slow, EvalResult("b", 5, 300.0, 0, 0, 0.0, 80.0)]) == (0.0, -200.0)
+    # a share of the episodes: 1 bad end in 10 equals 1 in 10, whatever the settings
+    assert (
+        score([EvalResult("a", 10, 0.0, 1, 0, 0.0, 80.0)])[0] == score([fast_crash, safe_slow])[0]
+    )
 
 
 def test_tensorboard_events_follow_the_csvs_over_a_resume(tmp_path: Path) -> None:
@@ -109,3 +113,28 @@ def test_tensorboard_without_the_package_is_one_line(
     with pytest.raises(ConfigError, match=r"pip install -e '\.\[tensorboard\]'"):
         _config(tmp_path, 100, tensorboard=True)
     assert not any(tmp_path.iterdir())
+
+
+def test_a_resume_drops_a_best_snapshot_from_after_its_checkpoint(tmp_path: Path) -> None:
+    from helpers import shared_models
+
+    from sumo_rl_drive.a3c import run_folder
+    from sumo_rl_drive.a3c.checkpoint import Progress, save_checkpoint
+
+    shared = shared_models(AGENT, 3, 2)
+    for step, name in ((1000, "kept"), (2000, "best.pt")):
+        save_checkpoint(tmp_path / name, shared, AGENT, 3, 2, Progress(step), 0, ())
+    run_folder.repair_reports(tmp_path, Progress(1500))  # the checkpoint's step: 1500
+    assert not (tmp_path / "best.pt").exists()
+    save_checkpoint(tmp_path / "best.pt", shared, AGENT, 3, 2, Progress(1000), 0, ())
+    run_folder.repair_reports(tmp_path, Progress(1500))
+    assert (tmp_path / "best.pt").exists()  # from before the checkpoint: still the best
+
+
+@pytest.mark.parametrize("leftover", ["best.pt", "evaluations.csv", "learner.csv", "tensorboard"])
+def test_a_fresh_run_refuses_a_folder_with_a_runs_outputs(tmp_path: Path, leftover: str) -> None:
+    from sumo_rl_drive.errors import ConfigError
+
+    (tmp_path / leftover).mkdir() if leftover == "tensorboard" else (tmp_path / leftover).touch()
+    with pytest.raises(ConfigError, match=f"already holds a run \\({leftover}\\)"):
+        train(TrainConfig(env_factory=make_toy_env, agent=AGENT, out_dir=tmp_path, steps=10))

@@ -165,7 +165,7 @@ def _train_loop(
         )
     agent = spec.agent
     torch.manual_seed(spec.seed)
-    noise = torch.Generator().manual_seed(spec.seed)
+    noise = np.random.default_rng(spec.seed)  # the action noise, this worker's own stream
     actor, critic = build_models(spec.obs_size, spec.action_size, agent)
     act = ActingView(actor)
     env = spec.env_factory(spec.seed)
@@ -197,7 +197,7 @@ def _train_loop(
                     break
                 obs_now = np.asarray(obs, dtype=np.float32)
                 mean, var = act(obs_now)
-                z = torch.randn(mean.shape, generator=noise).numpy()
+                z = noise.standard_normal(mean.shape, dtype=np.float32)
                 raw = mean + np.sqrt(var) * z  # the sample; the env gets it clipped
                 obs, reward, terminated, truncated, info = env.step(np.clip(raw, low, high))
                 if not (np.all(np.isfinite(obs)) and math.isfinite(float(reward))):

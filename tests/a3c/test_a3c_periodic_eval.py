@@ -138,3 +138,17 @@ def test_a_fresh_run_refuses_a_folder_with_a_runs_outputs(tmp_path: Path, leftov
     (tmp_path / leftover).mkdir() if leftover == "tensorboard" else (tmp_path / leftover).touch()
     with pytest.raises(ConfigError, match=f"already holds a run \\({leftover}\\)"):
         train(TrainConfig(env_factory=make_toy_env, agent=AGENT, out_dir=tmp_path, steps=10))
+
+
+def test_the_cli_defaults_are_the_training_defaults() -> None:
+    from sumo_rl_drive.cli import build_parser
+    from sumo_rl_drive.training import EvalOptions
+
+    a = build_parser().parse_args(["train", "--out", "x"])
+    defaults = EvalOptions()
+    assert (a.eval_every, a.eval_episodes, a.eval_seed) == (
+        defaults.every,
+        defaults.episodes,
+        defaults.seed,
+    )
+    assert a.eval_scenario is None and defaults.scenarios == ()  # both: the training scenario

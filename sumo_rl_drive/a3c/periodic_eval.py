@@ -116,6 +116,8 @@ class EvaluationRunner:
         # (global step, snapshot payload, wall time at the snapshot [s], the evaluation)
         self._pending: tuple[int, dict[str, Any], float, Future[Sequence[EvalResult]]] | None = None
         self.last_step, self.best = _previous(out_dir / output_files.EVALUATIONS)
+        if not (out_dir / output_files.BEST).is_file():  # dropped on resume: the next is best
+            self.best = None
         self.next_step = (start_step // config.every + 1) * config.every
         self.failed = False
         self._stream = stream

@@ -15,6 +15,7 @@ import gymnasium
 
 from sumo_rl_drive.a3c.periodic_eval import PeriodicEvaluation
 from sumo_rl_drive.builtin import resolve_agent, resolve_scenario
+from sumo_rl_drive.env.highway import HighwayCruiseEnv
 from sumo_rl_drive.env.settings import ActionFrame
 from sumo_rl_drive.errors import ConfigError
 from sumo_rl_drive.evaluation.in_training import DEFAULT_EVAL_SEED, HighwayEvaluator
@@ -38,8 +39,6 @@ class HighwayEnvFactory:
 
     def __call__(self, seed: int) -> gymnasium.Env[Any, Any]:
         """A new env; the worker's first ``reset(seed=seed)`` seeds it and starts SUMO."""
-        from sumo_rl_drive.env.highway import HighwayCruiseEnv
-
         sc = self.scenario
         if self.reward is not None:
             sc = sc.model_copy(update={"reward": self.reward})

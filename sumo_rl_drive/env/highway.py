@@ -12,7 +12,6 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
-from functools import lru_cache
 from pathlib import Path
 from typing import Any
 
@@ -36,17 +35,11 @@ from sumo_rl_drive.scenario import Scenario, load_scenario
 from sumo_rl_drive.sim.bridge import Snapshot, SumoBridge
 from sumo_rl_drive.sim.cars import CAR_LENGTH_M, CAR_WIDTH_M, centre_of
 from sumo_rl_drive.sim.footprint import lateral_extent, overlap
-from sumo_rl_drive.sim.road import RoadGeometry
+from sumo_rl_drive.sim.road import road_geometry
 from sumo_rl_drive.sim.routes import TrafficPlan, plan_traffic
 from sumo_rl_drive.units import KMH_PER_MS
 from sumo_rl_drive.vehicle.controller import EgoVehicle
 from sumo_rl_drive.vehicle.model import KinematicBicycle, VehicleState
-
-
-@lru_cache(maxsize=8)
-def road_geometry(net_file: Path) -> RoadGeometry:
-    """The geometry of a network file, parsed once per process."""
-    return RoadGeometry.from_net_file(net_file)
 
 
 class HighwayCruiseEnv(gym.Env[np.ndarray, np.ndarray]):

@@ -92,10 +92,10 @@ def frame_strip(
     """A vertical strip of env-renderer frames around the first lane change."""
     from PIL import Image
 
-    from sumo_rl_drive.env.highway import road_geometry
     from sumo_rl_drive.env.render import draw_frame
     from sumo_rl_drive.sim.bridge import CarState
     from sumo_rl_drive.sim.cars import front_of
+    from sumo_rl_drive.sim.road import road_geometry
     from sumo_rl_drive.vehicle.model import VehicleParams, VehicleState
 
     found = first_overtake(traj)

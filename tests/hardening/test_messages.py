@@ -57,25 +57,18 @@ class _NotTensors:
     """Pickled into a "checkpoint" that ``weights_only`` loading refuses."""
 
 
+def _evaluate_argv(checkpoint: Path, tmp_path: Path) -> list[str]:
+    """``evaluate`` of ``checkpoint`` on the shipped scenario into ``tmp_path/eval``."""
+    return ["evaluate", "--policy", "a3c", "--checkpoint", str(checkpoint),
+            "--scenario", str(SCENARIO), "--out", str(tmp_path / "eval")]  # fmt: skip
+
+
 def test_a_checkpoint_of_other_objects_gives_no_unsafe_advice(
     tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:
     path = tmp_path / "objects.pt"
     torch.save({"actor": _NotTensors()}, path)
-    line = one_line_error(
-        capsys,
-        [
-            "evaluate",
-            "--policy",
-            "a3c",
-            "--checkpoint",
-            str(path),
-            "--scenario",
-            str(SCENARIO),
-            "--out",
-            str(tmp_path / "eval"),
-        ],
-    )
+    line = one_line_error(capsys, _evaluate_argv(path, tmp_path))
     assert line.startswith(f"sumo-rl-drive: error: {path}: ")
     assert "not plain tensors: Unsupported global" in line and "_NotTensors" in line
     for advice in ("weights_only", "Re-running", "trusted", "\x1b["):
@@ -89,20 +82,7 @@ def test_a_truncated_checkpoint_is_one_short_line(
     path = tmp_path / "half.pt"
     data = CHECKPOINT.read_bytes()
     path.write_bytes(data[: len(data) // 2])
-    line = one_line_error(
-        capsys,
-        [
-            "evaluate",
-            "--policy",
-            "a3c",
-            "--checkpoint",
-            str(path),
-            "--scenario",
-            str(SCENARIO),
-            "--out",
-            str(tmp_path / "eval"),
-        ],
-    )
+    line = one_line_error(capsys, _evaluate_argv(path, tmp_path))
     assert line.startswith(f"sumo-rl-drive: error: {path}: ")
     assert line.endswith(
         "(PytorchStreamReader failed reading zip archive: failed finding central directory)"

@@ -53,7 +53,7 @@ def trajectory(change_at_s: float | None, episode: int = 0, n: int = 200) -> pd.
 
 def on_the_ring(traj: pd.DataFrame) -> pd.DataFrame:
     """Fill x, y from the shipped network so the frames show the cars on the road."""
-    from sumo_rl_drive.env.highway import road_geometry
+    from sumo_rl_drive.sim.road import road_geometry
 
     g = road_geometry(NET)
     xy = [g.point_at(s, d)[:2] for s, d in zip(traj["ring_s"], traj["lateral_m"], strict=True)]

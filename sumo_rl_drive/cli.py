@@ -38,16 +38,23 @@ def _network_build(a: argparse.Namespace) -> int:
 
 
 def _scenario_check(a: argparse.Namespace) -> int:
-    from sumo_rl_drive.scenario import load_scenario
+    from sumo_rl_drive.scenario_set import (
+        ScenarioSet,
+        as_set,
+        describe_scenario,
+        load_scenario_or_set,
+    )
 
-    sc = load_scenario(resolve_scenario(a.file))
-    t = sc.traffic
+    sc = load_scenario_or_set(resolve_scenario(a.file))
+    if not isinstance(sc, ScenarioSet):
+        print(f"{a.file}: ok ({describe_scenario(sc)}, reward {sc.reward_spec().name})")
+        return 0
     print(
-        f"{a.file}: ok ({sc.name}: {sc.network.driving_side}-hand, traveling "
-        f"{t.traveling.speed_kmh:g} km/h × {t.traveling.density_per_km} /km, passing "
-        f"{t.passing.speed_kmh:g} km/h × {t.passing.density_per_km} /km, "
+        f"{a.file}: ok (set {sc.name}: {len(sc.members)} members, one drawn per episode, "
         f"reward {sc.reward_spec().name})"
     )
+    for line in as_set(sc).describe():
+        print(f"  {line}")
     return 0
 
 
@@ -167,6 +174,7 @@ def _results_run(a: argparse.Namespace) -> int:
         seed=a.seed,
         length_s=a.length_s,
         done=done,
+        a3c_folder=a.name,
     )
     print(results_table(out))
     return 0

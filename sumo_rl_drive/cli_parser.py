@@ -358,10 +358,17 @@ def build_parser(handlers: Mapping[str, Handler]) -> argparse.ArgumentParser:
     )
     rr.add_argument(
         "--checkpoint",
-        required=True,
         metavar="FILE|NAME",
         help=f"the checkpoint the a3c and a3c+guard policies act from: {CHECKPOINT_HELP} "
-        "(required)",
+        "(required with them)",
+    )
+    rr.add_argument(
+        "--name",
+        default="a3c",
+        metavar="NAME",
+        help="folder name of the a3c policies' evaluations, so that several checkpoints "
+        "share one table: DIR/SCENARIO/NAME/ and NAME-guard/, rows 'a3c (NAME)' "
+        "(default: %(default)s)",
     )
     rr.add_argument(
         "--out",
@@ -374,7 +381,8 @@ def build_parser(handlers: Mapping[str, Handler]) -> argparse.ArgumentParser:
         "--scenario",
         action="append",
         metavar=SCENARIO_ARG,
-        help=f"{SCENARIO_HELP}, repeat for several (default: {' '.join(RESULT_SCENARIOS)})",
+        help=f"{SCENARIO_HELP}, or a folder of them (every *.yaml in it); repeat for "
+        f"several (default: {' '.join(RESULT_SCENARIOS)})",
     )
     rr.add_argument(
         "--policy",

@@ -32,6 +32,8 @@ from sumo_rl_drive.units import KMH_PER_MS
 from sumo_rl_drive.vehicle.model import VehicleParams
 
 Range = tuple[float, float]
+#: A scenario's (or set's) name: up to 64 letters, digits, spaces and . + - _.
+NAME_PATTERN = r"^[\w+-][\w .+-]{0,63}$"
 
 
 class _Model(BaseModel):
@@ -50,10 +52,23 @@ class NetworkConfig(_Model):
 class LaneTraffic(_Model):
     """Background traffic of one lane: every car cruises at the lane's speed."""
 
-    speed_kmh: float = Field(gt=0, le=200, description="cruising speed [km/h]")
+    speed_kmh: float | Range = Field(
+        description="cruising speed [km/h], or [low, high] drawn uniformly per episode"
+    )
     density_per_km: float | Range = Field(
         description="cars per km of lane, or [low, high] drawn uniformly per episode"
     )
+
+    @field_validator("speed_kmh")
+    @classmethod
+    def _lane_speed(cls, v: float | Range) -> float | Range:
+        lo, hi = (v, v) if isinstance(v, (int, float)) else v
+        if lo <= 0 or hi > 200 or hi < lo:
+            got = list(v) if isinstance(v, tuple) else v
+            raise ValueError(
+                f"must be within (0, 200] km/h, or a range [low, high] with low <= high, got {got}"
+            )
+        return v
 
     @field_validator("density_per_km")
     @classmethod
@@ -69,7 +84,7 @@ class LaneTraffic(_Model):
         hi = self.density_range[1]
         if hi > self.max_density_per_km:
             raise ValueError(
-                f"density_per_km {hi:g} is more cars than fit at {self.speed_kmh:g} km/h: "
+                f"density_per_km {hi:g} is more cars than fit at {self.speed_range[1]:g} km/h: "
                 f"allowed up to {self.max_density_per_km:.1f} "
                 f"(car + min gap + {CAR_TAU_S:g} s headway)"
             )
@@ -82,9 +97,17 @@ class LaneTraffic(_Model):
         return (float(d), float(d)) if isinstance(d, (int, float)) else (float(d[0]), float(d[1]))
 
     @property
+    def speed_range(self) -> Range:
+        """(low, high) cruising speed [km/h]."""
+        v = self.speed_kmh
+        return (float(v), float(v)) if isinstance(v, (int, float)) else (float(v[0]), float(v[1]))
+
+    @property
     def max_density_per_km(self) -> float:
-        """Densest spacing at which SUMO can insert every car at this speed [cars/km]."""
-        return 1000.0 / (CAR_LENGTH_M + CAR_MIN_GAP_M + CAR_TAU_S * self.speed_kmh / KMH_PER_MS)
+        """Densest spacing at which SUMO can insert every car at the lane's highest speed
+        [cars/km]."""
+        top = self.speed_range[1] / KMH_PER_MS
+        return 1000.0 / (CAR_LENGTH_M + CAR_MIN_GAP_M + CAR_TAU_S * top)
 
 
 class TrafficConfig(_Model):
@@ -187,7 +210,7 @@ class Scenario(_Model):
     """A whole scenario file."""
 
     name: str = Field(
-        pattern=r"^[\w+-][\w .+-]{0,63}$",
+        pattern=NAME_PATTERN,
         description="short name, used in reports and file names: up to 64 letters, digits, "
         "spaces and . + - _, not starting with a space or a dot",
     )
@@ -215,11 +238,26 @@ class Scenario(_Model):
         """The loaded reward spec."""
         return load_reward(self.reward, source=f"{self.source or self.name}: reward")
 
+    def with_reward(self, reward: str | dict[str, Any]) -> Scenario:
+        """The same scenario scored with ``reward`` (a preset name or an inline spec)."""
+        return self.model_copy(update={"reward": reward})
+
+    def with_length(self, length_s: float) -> Scenario:
+        """The same scenario with episodes ``length_s`` long (not validated: check first)."""
+        episode = self.episode.model_copy(update={"length_s": length_s})
+        return self.model_copy(update={"episode": episode})
+
 
 def load_scenario(path: str | Path) -> Scenario:
     """Load and validate a scenario file; :class:`ConfigError` on any problem."""
     path = Path(path)
-    return scenario_from_dict(read_yaml_mapping(path, "scenario"), source=path)
+    raw = read_yaml_mapping(path, "scenario")
+    if "members" in raw:
+        raise ConfigError(
+            f"{path}: a scenario set (it has members); this takes one scenario file, "
+            "e.g. one of its members"
+        )
+    return scenario_from_dict(raw, source=path)
 
 
 def scenario_from_dict(raw: dict[str, Any], source: Path | None = None) -> Scenario:
@@ -278,7 +316,8 @@ def _check_side(sc: Scenario, where: str) -> None:
 #: What the fields with several accepted forms (pydantic unions) allow, for messages.
 _UNION_ALLOWED = {
     "density_per_km": "a number >= 0 [cars/km] or a [low, high] pair",
-    "speed_kmh": "a number in [0, 200] [km/h], a [low, high] pair, or 'random'",
+    "speed_kmh": "a number in [0, 200] [km/h] or a [low, high] pair ('random' too for the "
+    "ego's start)",
     "position_m": "a number >= 0 [m] (ring coordinate) or 'random'",
     "reward": "a preset name or an inline spec mapping {name, gamma, terms}",
 }
@@ -286,5 +325,15 @@ _UNION_ALLOWED = {
 
 def draw_density(lane: LaneTraffic, rng: Any) -> float:
     """One episode's density [cars/km] from the lane's range."""
-    lo, hi = lane.density_range
+    return _draw(lane.density_range, rng)
+
+
+def draw_speed(lane: LaneTraffic, rng: Any) -> float:
+    """One episode's cruising speed [km/h] from the lane's range (a fixed speed draws
+    nothing from ``rng``, so files without ranges replay as before)."""
+    return _draw(lane.speed_range, rng)
+
+
+def _draw(bounds: Range, rng: Any) -> float:
+    lo, hi = bounds
     return lo if math.isclose(lo, hi) else float(rng.uniform(lo, hi))

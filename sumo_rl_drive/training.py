@@ -20,7 +20,8 @@ from sumo_rl_drive.env.settings import ActionFrame
 from sumo_rl_drive.errors import ConfigError
 from sumo_rl_drive.evaluation.in_training import DEFAULT_EVAL_SEED, HighwayEvaluator
 from sumo_rl_drive.reward import load_reward
-from sumo_rl_drive.scenario import Scenario, load_scenario
+from sumo_rl_drive.scenario import Scenario
+from sumo_rl_drive.scenario_set import ScenarioSet, as_set, load_scenario_or_set
 from sumo_rl_drive.seeds import check_seed
 
 
@@ -28,11 +29,12 @@ from sumo_rl_drive.seeds import check_seed
 class HighwayEnvFactory:
     """Builds the highway env of one worker; picklable, so spawned workers can call it.
 
-    It carries the validated :class:`Scenario` itself, not its file: every worker, also a
-    replacement started after the file was edited, trains on what ``config.yaml`` records.
+    It carries the validated :class:`Scenario` (or :class:`ScenarioSet`) itself, not its
+    file: every worker, also a replacement started after the file was edited, trains on
+    what ``config.yaml`` records.
     """
 
-    scenario: Scenario
+    scenario: Scenario | ScenarioSet
     reward: str | dict[str, Any] | None = None  # overrides the scenario's reward if set
     action_frame: ActionFrame = "vehicle"  # see sumo_rl_drive.env.settings
     guard_penalty: float | None = None  # train behind the cut-in guard if set (AgentConfig)
@@ -41,7 +43,7 @@ class HighwayEnvFactory:
         """A new env; the worker's first ``reset(seed=seed)`` seeds it and starts SUMO."""
         sc = self.scenario
         if self.reward is not None:
-            sc = sc.model_copy(update={"reward": self.reward})
+            sc = sc.with_reward(self.reward)
         env = HighwayCruiseEnv(sc, action_frame=self.action_frame)
         if self.guard_penalty is None:
             return env
@@ -53,14 +55,17 @@ class HighwayEnvFactory:
 @dataclass(frozen=True)
 class EvalOptions:
     """``train --eval-*``: evaluate every ``every`` steps (0: never) on ``scenarios``
-    (default: the training scenario), ``episodes`` each, seeds ``seed`` onward."""
+    (default: the training scenario; a set file stands for its members, each evaluated
+    on its own), ``episodes`` each, seeds ``seed`` onward."""
 
     every: int = 200_000
     scenarios: tuple[str | Path, ...] = ()
     episodes: int = 5
     seed: int = DEFAULT_EVAL_SEED
 
-    def periodic(self, training: Scenario, frame: ActionFrame) -> PeriodicEvaluation | None:
+    def periodic(
+        self, training: Scenario | ScenarioSet, frame: ActionFrame
+    ) -> PeriodicEvaluation | None:
         """The trainer's evaluation settings, the scenario files loaded (ConfigError)."""
         if self.every < 0:
             raise ConfigError(f"--eval-every: {self.every} must be >= 0 (0: no evaluation)")
@@ -69,8 +74,13 @@ class EvalOptions:
         check_seed(self.seed, "--eval-seed", last=self.seed + self.episodes - 1)
         if self.every == 0:
             return None
-        scenarios = tuple(load_scenario(resolve_scenario(s)) for s in self.scenarios)
-        evaluator = HighwayEvaluator(scenarios or (training,), self.episodes, self.seed, frame)
+        loaded = [load_scenario_or_set(resolve_scenario(s)) for s in self.scenarios]
+        scenarios = tuple(m for sc in (loaded or [training]) for m in as_set(sc).members)
+        names = [m.name for m in scenarios]
+        if len(set(names)) < len(names):
+            twice = sorted({n for n in names if names.count(n) > 1})
+            raise ConfigError(f"--eval-scenario: scenario names given twice: {twice}")
+        evaluator = HighwayEvaluator(scenarios, self.episodes, self.seed, frame)
         return PeriodicEvaluation(evaluator, self.every)
 
 
@@ -115,7 +125,7 @@ def run_training(
     if steps < 1:
         raise ConfigError(f"--steps: {steps} must be >= 1")
     scenario, agent = resolve_scenario(scenario), resolve_agent(agent)
-    sc = load_scenario(scenario)
+    sc = load_scenario_or_set(scenario)
     agent_cfg = load_agent(agent)
     periodic = evaluation.periodic(sc, agent_cfg.action_frame)
     run_folder.check_run_folder(out, resume, "--out")  # creates nothing

@@ -31,7 +31,8 @@ from sumo_rl_drive.env.observation import (
 )
 from sumo_rl_drive.env.settings import ACTION_FRAMES, EGO_DRIVERS, ActionFrame, EgoDriver
 from sumo_rl_drive.reward.items import StepData
-from sumo_rl_drive.scenario import Scenario, load_scenario
+from sumo_rl_drive.scenario import Scenario
+from sumo_rl_drive.scenario_set import ScenarioSet, as_set, load_scenario_or_set
 from sumo_rl_drive.sim.bridge import Snapshot, SumoBridge
 from sumo_rl_drive.sim.cars import CAR_LENGTH_M, CAR_WIDTH_M, centre_of
 from sumo_rl_drive.sim.footprint import lateral_extent, overlap
@@ -56,6 +57,10 @@ class HighwayCruiseEnv(gym.Env[np.ndarray, np.ndarray]):
     exactly as ``reset(seed=scenario.seed)`` would, so a new env's first episode is
     reproducible. (Vector envs reset without a seed therefore start alike: pass one.)
 
+    Scenario sets (:mod:`sumo_rl_drive.scenario_set`): each ``reset`` draws the episode's
+    member from the env's RNG; ``scenario`` and ``geometry`` are the current member's, and
+    SUMO restarts (with a seed drawn from the RNG) only when the network changes.
+
     Copies: an env whose SUMO does not run (never reset, or closed) can be pickled and
     deep-copied; the copy starts its own SUMO on its first ``reset``. A running env
     cannot: ``copy.deepcopy`` and ``pickle.dumps`` raise ``TypeError`` (libsumo's live
@@ -66,7 +71,7 @@ class HighwayCruiseEnv(gym.Env[np.ndarray, np.ndarray]):
 
     def __init__(
         self,
-        scenario: str | Path | Scenario = DEFAULT_SCENARIO,
+        scenario: str | Path | Scenario | ScenarioSet = DEFAULT_SCENARIO,
         render_mode: str | None = None,
         ego_driver: EgoDriver = "policy",
         action_frame: ActionFrame = "vehicle",
@@ -78,27 +83,24 @@ class HighwayCruiseEnv(gym.Env[np.ndarray, np.ndarray]):
         ``"road"`` is a curvature feed-forward, as lateral controllers of real cars have).
         ``info["accel_y"]`` and the reward see the total.
         """
-        self.scenario = (  # a file, or a shipped name (sumo_rl_drive/builtin.py)
+        self.scenarios = as_set(  # a file, or a shipped name (sumo_rl_drive/builtin.py)
             scenario
-            if isinstance(scenario, Scenario)
-            else load_scenario(resolve_scenario(scenario))
+            if isinstance(scenario, Scenario | ScenarioSet)
+            else load_scenario_or_set(resolve_scenario(scenario))
         )
+        self.scenario = self.scenarios.members[0]  # the current episode's member
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
             raise ValueError(
                 f"render_mode {render_mode!r}: allowed {self.metadata['render_modes']}"
             )
         self.render_mode = render_mode
-        self.geometry = road_geometry(self.scenario.network_path)
         self.reward_spec = self.scenario.reward_spec()
         self.params = self.scenario.ego.vehicle_params()
         self.ego = EgoVehicle(KinematicBicycle(self.params))
         scale = self.scenario.ego.action_scale
         self.action_scale = np.array([scale.accel_x, scale.accel_y])  # [m/s²]
-        self.lateral_sign = lateral_sign(self.geometry)  # +1 left-hand, -1 right-hand
         self._scale_x = float(scale.accel_x)
-        self._scale_y = self.lateral_sign * float(scale.accel_y)  # to the ego's left
         self.dt = self.scenario.episode.step_length_s
-        self.max_steps = self.scenario.episode.max_steps
         self.action_space = gym.spaces.Box(-1.0, 1.0, shape=(2,), dtype=np.float32)
         self.observation_space = gym.spaces.Box(
             -OBS_CLIP, OBS_CLIP, shape=(OBS_SIZE,), dtype=np.float32
@@ -109,8 +111,9 @@ class HighwayCruiseEnv(gym.Env[np.ndarray, np.ndarray]):
         if action_frame not in ACTION_FRAMES:
             raise ValueError(f"action_frame {action_frame!r}: allowed {ACTION_FRAMES}")
         self.action_frame = action_frame
-        self._curvature = self.geometry.curvature_table() if action_frame == "road" else None
         self._ring_s = 0.0  # the ego's ring coordinate at the last observation [m]
+        self._use_road(self.scenario)
+        self.max_steps = self.scenario.episode.max_steps
         self.bridge = SumoBridge(
             self.scenario,
             self.geometry,
@@ -134,7 +137,9 @@ class HighwayCruiseEnv(gym.Env[np.ndarray, np.ndarray]):
         if seed is None and self._np_random is None:
             seed = self.scenario.seed  # a new env's default seed (the class docstring)
         super().reset(seed=seed)
-        if seed is not None or not self.bridge.running:
+        member = self.scenarios.draw(self.np_random)
+        restart = member is not self.scenario and self._use(member)
+        if seed is not None or not self.bridge.running or restart:
             # SUMO's own seed, derived from the env's: a fresh simulation per explicit seed.
             self.bridge.start(int(self.np_random.integers(2**31 - 1)))
             self._episode = 0
@@ -258,6 +263,22 @@ class HighwayCruiseEnv(gym.Env[np.ndarray, np.ndarray]):
             "evaluation": terms.evaluation,
         }
         return obs, terms.r_tmp, info
+
+    def _use(self, member: Scenario) -> bool:
+        """Make ``member`` the current scenario; whether SUMO must restart for it."""
+        network = self.scenario.network_path
+        self.scenario = member
+        if member.network_path != network:
+            self._use_road(member)
+        self.max_steps = member.episode.max_steps
+        return self.bridge.use(member, self.geometry)
+
+    def _use_road(self, member: Scenario) -> None:
+        """Take ``member``'s network (members share the ego and its action scales)."""
+        self.geometry = road_geometry(member.network_path)
+        self.lateral_sign = lateral_sign(self.geometry)  # +1 left-hand, -1 right-hand
+        self._scale_y = self.lateral_sign * float(member.ego.action_scale.accel_y)  # to the left
+        self._curvature = self.geometry.curvature_table() if self.action_frame == "road" else None
 
     def _adopt_sumo_ego(self, snap: Snapshot) -> tuple[float, float]:
         """Take the SUMO-driven ego's pose; returns its (a_x, a_y) over the step [m/s²]."""

@@ -34,7 +34,7 @@ from sumo_rl_drive.policies.trained import policy_env
 from sumo_rl_drive.report.csv_log import CsvLog
 from sumo_rl_drive.scenario import load_scenario
 from sumo_rl_drive.seeds import check_seed
-from sumo_rl_drive.sim.cars import centre_of
+from sumo_rl_drive.sim.cars import CAR_LENGTH_M, centre_of
 from sumo_rl_drive.units import KMH_PER_MS
 
 POLICIES = ("a3c", "sumo", "keep-lane", "random")
@@ -51,6 +51,9 @@ TRAJECTORY_COLUMNS = [
     "speed_kmh",
     "lane",
 ]
+
+CAR_COLUMNS = ["t", "vehicle", "ring_s", "lane", "speed", "desired"]
+"""The per-step car table :func:`episode_metrics` reads."""
 
 ActFn = Callable[[np.ndarray, HighwayCruiseEnv], np.ndarray]
 """``act(obs, env) -> action``: a policy or baseline as evaluation drives it."""
@@ -113,7 +116,7 @@ def evaluate(
             raise ConfigError(
                 f"--length-s: {length_s} must be in [{sc.episode.step_length_s}, 1e6] [s]"
             )
-        sc = sc.model_copy(update={"episode": sc.episode.model_copy(update={"length_s": length_s})})
+        sc = sc.with_length(length_s)
     act, ckpt = make_actor(policy, checkpoint, seed)
     cut_in_guard = CutInGuard() if guard else None
     label = f"{policy}+guard" if guard else policy
@@ -133,7 +136,10 @@ def evaluate(
                     guarded = _guarded(act, cut_in_guard)
                     ego, cars = _run_episode(env, guarded, seed + k, k, traj_log)
                     row = {"policy": label, "episode": k, "seed": seed + k}
-                    row.update(episode_metrics(ego, cars, env.dt, env.geometry.length))
+                    half_lengths = (env.params.length + CAR_LENGTH_M) / 2
+                    row.update(
+                        episode_metrics(ego, cars, env.dt, env.geometry.length, half_lengths)
+                    )
                     ev_log.write(row)
                     rows.append(row)
             meta = {
@@ -239,6 +245,8 @@ def _run_episode(
     car_rows: list[dict[str, Any]] = []
     last_s: dict[str, float] = {}  # ring coordinate of each car at its last step
     g = env.geometry
+    assert env.plan is not None  # reset() planned the episode
+    desired = env.plan.lane_speeds  # each lane's cruising speed this episode [m/s]
     while True:
         obs, reward, term, trunc, info = env.step(act(obs, env))
         st = env.ego.state
@@ -276,7 +284,16 @@ def _run_episode(
             cx, cy = centre_of(car.x, car.y, car.heading)
             pr = g.project(cx, cy, last_s.get(vid))  # a car moves a few metres a step
             last_s[vid] = pr.s
-            car_rows.append({"t": t, "vehicle": vid, "ring_s": pr.s, "lane": car.lane})
+            car_rows.append(
+                {
+                    "t": t,
+                    "vehicle": vid,
+                    "ring_s": pr.s,
+                    "lane": car.lane,
+                    "speed": car.speed,
+                    "desired": desired[car.lane],
+                }
+            )
             traj.write(
                 {
                     "episode": episode,
@@ -293,7 +310,7 @@ def _run_episode(
             )
         if term or trunc:
             break
-    cars = pd.DataFrame(car_rows, columns=["t", "vehicle", "ring_s", "lane"])
+    cars = pd.DataFrame(car_rows, columns=CAR_COLUMNS)
     return pd.DataFrame(ego_rows), cars
 
 

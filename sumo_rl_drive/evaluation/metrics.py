@@ -4,8 +4,15 @@ Inputs are two tables (pandas DataFrames) recorded every step:
 
 - ``ego``: ``t`` [s], ``reward``, ``speed_kmh``, ``lane`` (0 traveling, 1 passing),
   ``lane_offset`` (p), ``leader_gap_m`` (inf if no leader), ``accel`` (the ego's actual
-  longitudinal acceleration [m/s²]), ``collision`` and ``offroad`` (bool), ``ring_s`` [m];
-- ``cars``: ``t``, ``vehicle``, ``ring_s``, ``lane`` for the cars near the ego.
+  longitudinal acceleration [m/s²]), ``collision`` and ``offroad`` (bool), ``ring_s`` [m]
+  (the ego's centre);
+- ``cars``: ``t``, ``vehicle``, ``ring_s`` (centre), ``lane``, ``speed`` [m/s] and
+  ``desired`` (the car's cruising speed this episode [m/s]) for the cars near the ego.
+
+Safety margins (to the leader: the nearest car ahead in the ego's lane): the time
+headway is the bumper gap over the ego's speed, the time-to-collision the gap over the
+closing speed (only while closing). Held up: a car behind the ego in the ego's lane
+(within the 200 m the bridge reports) that drives under its cruising speed.
 """
 
 from __future__ import annotations
@@ -14,6 +21,9 @@ import math
 
 import numpy as np
 import pandas as pd
+
+from sumo_rl_drive.sim.cars import CAR_LENGTH_M
+from sumo_rl_drive.units import KMH_PER_MS
 
 METRIC_COLUMNS = [
     "sim_time_s",
@@ -27,11 +37,16 @@ METRIC_COLUMNS = [
     "overtakes",
     "lane_change_gap_m",
     "mean_abs_jerk",
+    "min_headway_s",
+    "min_ttc_s",
+    "held_up_veh_s",
 ]
 #: The ego counts as "at its lane centre" within this distance in p (0.1 = 0.35 m).
 CENTRE_BAND_P = 0.1
 #: A car counts as passed when it goes from ahead to behind within this range [m].
 PASS_RANGE_M = 50.0
+#: A car behind the ego is held up below its cruising speed minus this [m/s] (1 km/h).
+HELD_UP_MARGIN_MS = 1.0 / KMH_PER_MS
 
 
 def lane_change_starts(ego: pd.DataFrame) -> list[int]:
@@ -68,10 +83,47 @@ def count_overtakes(ego: pd.DataFrame, cars: pd.DataFrame, ring_length: float) -
     return passes
 
 
-def episode_metrics(
-    ego: pd.DataFrame, cars: pd.DataFrame, dt: float, ring_length: float
+def safety_margins(
+    ego: pd.DataFrame, cars: pd.DataFrame, ring_length: float, half_lengths: float, dt: float
 ) -> dict[str, float]:
-    """The metrics of :data:`METRIC_COLUMNS` for one episode."""
+    """``min_headway_s`` and ``min_ttc_s`` to the leader (NaN if there never was one, or
+    the ego never closed on it) and ``held_up_veh_s`` (see the module docstring).
+    ``half_lengths``: half the ego's length plus half a car's [m]."""
+    out = {"min_headway_s": math.nan, "min_ttc_s": math.nan, "held_up_veh_s": 0.0}
+    if cars.empty or ego.empty:
+        return out
+    me = ego.set_index("t")[["ring_s", "lane", "speed_kmh"]]
+    me = me.rename(columns={"ring_s": "ego_s", "lane": "ego_lane"})
+    c = cars.join(me, on="t")
+    c = c[c["lane"] == c["ego_lane"]]
+    half = ring_length / 2
+    delta = (c["ring_s"] - c["ego_s"] + half) % ring_length - half  # + ahead of the ego
+    c = c.assign(gap=delta - half_lengths, ego_speed=c["speed_kmh"] / KMH_PER_MS)
+    ahead = c[delta > 0]
+    if not ahead.empty:
+        leaders = ahead.loc[ahead.groupby("t")["gap"].idxmin()]
+        gap, v = leaders["gap"].clip(lower=0.0), leaders["ego_speed"]
+        moving = v > 0.1
+        if moving.any():
+            out["min_headway_s"] = float((gap[moving] / v[moving]).min())
+        closing = v - leaders["speed"]
+        if (closing > 0).any():
+            out["min_ttc_s"] = float((gap[closing > 0] / closing[closing > 0]).min())
+    behind = c[delta < 0]
+    held = behind["speed"] < behind["desired"] - HELD_UP_MARGIN_MS
+    out["held_up_veh_s"] = round(float(held.sum()) * dt, 6)
+    return out
+
+
+def episode_metrics(
+    ego: pd.DataFrame,
+    cars: pd.DataFrame,
+    dt: float,
+    ring_length: float,
+    half_lengths: float = CAR_LENGTH_M,
+) -> dict[str, float]:
+    """The metrics of :data:`METRIC_COLUMNS` for one episode (``half_lengths``: half
+    the ego's length plus half a car's [m])."""
     n = len(ego)
     sim_time = n * dt
     hit = ego["collision"].to_numpy(dtype=bool)
@@ -94,4 +146,5 @@ def episode_metrics(
         "overtakes": count_overtakes(ego, cars, ring_length),
         "lane_change_gap_m": float(np.mean(gaps)) if gaps else float("nan"),
         "mean_abs_jerk": float(jerk.mean()) if jerk.size else 0.0,
+        **safety_margins(ego, cars, ring_length, half_lengths, dt),
     }

@@ -10,6 +10,7 @@ by hand beside the run's own show up as their own rows.
 
 from __future__ import annotations
 
+import re
 from collections.abc import Callable, Sequence
 from pathlib import Path
 
@@ -19,7 +20,7 @@ from sumo_rl_drive import output_files
 from sumo_rl_drive.builtin import resolve_checkpoint, resolve_scenario
 from sumo_rl_drive.errors import ConfigError
 from sumo_rl_drive.evaluation.evaluate import evaluate
-from sumo_rl_drive.scenario import load_scenario
+from sumo_rl_drive.scenario import NAME_PATTERN, load_scenario
 from sumo_rl_drive.seeds import check_seed
 
 RESULT_SCENARIOS = ("highway", "highway-sparse", "highway-dense", "highway-righthand")
@@ -43,6 +44,9 @@ COLUMNS = [
     ("overtakes", "overtakes", 1),
     ("lane_change_gap_m", "gap at change m", 1),
     ("mean_abs_jerk", "jerk m/s³", 2),
+    ("min_headway_s", "min headway s", 2),
+    ("min_ttc_s", "min TTC s", 1),
+    ("held_up_veh_s", "held up veh·s", 0),
 ]
 """The table's columns: summary metric, header, digits of ``mean ± std``."""
 
@@ -63,14 +67,16 @@ def run_results(
     seed: int = 1000,
     length_s: float | None = None,
     done: Callable[[str, str, Path], None] | None = None,
+    a3c_folder: str = "a3c",
 ) -> list[Path]:
     """Evaluate each of ``policies`` on each scenario file; returns the folders written.
 
     Runs scenario by scenario, the policies in :data:`RESULT_POLICIES` order (each one once,
     however often given), every evaluation with ``episodes`` episodes from ``seed`` into
     ``out/<scenario stem>/<policy folder>/``. The ``a3c`` policies act from
-    ``checkpoint``. Scenarios and the checkpoint are files or shipped names
-    (:mod:`sumo_rl_drive.builtin`). ``length_s`` replaces the scenarios' episode length.
+    ``checkpoint`` and are written into ``a3c_folder`` (and ``a3c_folder-guard``).
+    Scenarios and the checkpoint are files or shipped names
+    (:mod:`sumo_rl_drive.builtin`); a folder stands for its ``*.yaml`` files. ``length_s`` replaces the scenarios' episode length.
     ``done(scenario, policy, folder)`` is called after each evaluation. Every scenario file
     is loaded before the first evaluation starts, so a bad one stops the run before
     anything is written; so are the seeds and every output folder.
@@ -92,10 +98,11 @@ def run_results(
         raise ConfigError("--checkpoint: required with the a3c policies")
     if checkpoint:
         checkpoint = resolve_checkpoint(checkpoint)
+    if not re.fullmatch(NAME_PATTERN, a3c_folder) or a3c_folder.startswith("."):
+        raise ConfigError(f"--name: {a3c_folder!r} is not a folder name (letters, digits, .+-_)")
     names: dict[str, Path] = {}
     given: dict[str, str | Path] = {}
-    for scenario in scenarios:
-        file = resolve_scenario(scenario)
+    for scenario, file in _scenario_files(scenarios):
         name = file.stem
         if name in names:
             raise ConfigError(
@@ -104,14 +111,17 @@ def run_results(
         names[name], given[name] = file, scenario
         load_scenario(file)
     output_files.check_output_dir(out, "--out", create=False)
+    def folder_of(label: str) -> str:
+        return policy_folder(label.replace("a3c", a3c_folder, 1))
+
     for name in names:
         for label in chosen:
-            output_files.check_output_dir(out / name / policy_folder(label), "--out", create=False)
+            output_files.check_output_dir(out / name / folder_of(label), "--out", create=False)
     folders = []
     for name, file in names.items():
         for label in chosen:
             policy = label.removesuffix(GUARD_SUFFIX)
-            folder = out / name / policy_folder(label)
+            folder = out / name / folder_of(label)
             evaluate(
                 policy,
                 file,
@@ -126,6 +136,20 @@ def run_results(
             if done is not None:
                 done(name, label, folder)
     return folders
+
+
+def _scenario_files(scenarios: Sequence[str | Path]) -> list[tuple[str | Path, Path]]:
+    """(as given, file) per scenario file; a folder gives its ``*.yaml``, sorted."""
+    files: list[tuple[str | Path, Path]] = []
+    for scenario in scenarios:
+        if Path(scenario).is_dir():
+            found = sorted(Path(scenario).glob("*.yaml"))
+            if not found:
+                raise ConfigError(f"--scenario: {scenario}: no scenario files (*.yaml) in it")
+            files += [(f, f) for f in found]
+        else:
+            files.append((scenario, resolve_scenario(scenario)))
+    return files
 
 
 def results_table(root: Path) -> str:
@@ -144,8 +168,8 @@ def results_table(root: Path) -> str:
     for summary in summaries:
         row = pd.read_csv(summary).iloc[0]
         cells = []
-        for col, _, digits in COLUMNS:
-            mean, std = row[f"{col}_mean"], row[f"{col}_std"]
+        for col, _, digits in COLUMNS:  # summaries written before a metric existed: –
+            mean, std = row.get(f"{col}_mean", float("nan")), row.get(f"{col}_std")
             cells.append("–" if pd.isna(mean) else f"{mean:.{digits}f} ± {std:.{digits}f}")
         label, folder = str(row["policy"]), summary.parent.name
         if folder != policy_folder(label):  # e.g. another checkpoint's a3c evaluation

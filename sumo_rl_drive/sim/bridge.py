@@ -27,6 +27,8 @@ from sumo_rl_drive.sim.routes import (
     EGO_SUMO_TYPE,
     EGO_TYPE,
     TrafficPlan,
+    laps_needed,
+    nominal_speed,
     route_id,
     vtype_id,
     write_route_file,
@@ -90,6 +92,7 @@ class SumoBridge:
         self._values: Callable[[dict[int, Any]], Any] | None = None  # set by start()
         self._subscribed = False
         self.sumo_drives_ego = sumo_drives_ego
+        self._type_speeds: list[float] = []  # the background types' speeds in SUMO [m/s]
 
     # ------------------------------------------------------------------ lifecycle
     @property
@@ -107,13 +110,15 @@ class SumoBridge:
 
         if self._tmp is None:
             self._tmp = tempfile.TemporaryDirectory(prefix="sumo-rl-drive-")
-            write_route_file(
-                Path(self._tmp.name) / "types.rou.xml",
-                self.scenario,
-                self.geometry,
-                self.ego_length,
-                self.ego_width,
-            )
+        write_route_file(  # the scenario's: a restart may follow a switch (use())
+            Path(self._tmp.name) / "types.rou.xml",
+            self.scenario,
+            self.geometry,
+            self.ego_length,
+            self.ego_width,
+        )
+        traffic = self.scenario.traffic
+        self._type_speeds = [nominal_speed(traffic.traveling), nominal_speed(traffic.passing)]
         args = self._args(seed)
         try:
             if self._sumo is not None:
@@ -139,6 +144,20 @@ class SumoBridge:
         c = libsumo.constants
         self._vars = [c.VAR_POSITION, c.VAR_ANGLE, c.VAR_SPEED, c.VAR_LANE_INDEX]
         self._values = itemgetter(*self._vars)  # a result's values, in that order
+
+    def use(self, scenario: Scenario, geometry: RoadGeometry) -> bool:
+        """Drive ``scenario`` (on ``geometry``) from the next episode on; whether SUMO
+        must be restarted (:meth:`start`) first: a new network, step length or route
+        length. Lane speeds alone do not need one (:meth:`reset` sets each episode's)."""
+        before = self._simulation_key(self.scenario, self.geometry)
+        self.scenario, self.geometry = scenario, geometry
+        return self.running and self._simulation_key(scenario, geometry) != before
+
+    @staticmethod
+    def _simulation_key(scenario: Scenario, geometry: RoadGeometry) -> tuple[Any, ...]:
+        """What the running simulation was loaded with (network, step, route repeats)."""
+        laps = laps_needed(scenario, geometry)
+        return (scenario.network_path, scenario.episode.step_length_s, laps)
 
     def _args(self, seed: int) -> list[str]:
         assert self._tmp is not None
@@ -211,6 +230,11 @@ class SumoBridge:
                 ls.vehicle.remove(vid)
             ls.simulation.clearPending()
             ls.simulationStep()
+            for lane, speed in enumerate(plan.lane_speeds):
+                if speed != self._type_speeds[lane]:  # a lane speed drawn from a range
+                    # as the route file writes it, so that departSpeed (4 decimals) fits
+                    ls.vehicletype.setMaxSpeed(vtype_id(lane), float(f"{speed:.4f}"))
+                    self._type_speeds[lane] = speed
             g = self.geometry
             for car in plan.cars:
                 edge, pos = g.edge_position(car.s)

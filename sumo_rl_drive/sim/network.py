@@ -60,8 +60,11 @@ class RingSpec:
 
     @property
     def stem(self) -> str:
-        """File stem of this ring's sources, e.g. ``ring-r200``."""
-        return f"ring-r{self.radius_m:g}"
+        """File stem of this ring's sources: ``ring-r200`` for the paper's 1770 m ring,
+        ``ring-r120-l3000`` for other lengths."""
+        if self.length_m == RingSpec.length_m:
+            return f"ring-r{self.radius_m:g}"
+        return f"ring-r{self.radius_m:g}-l{self.length_m:g}"
 
 
 def net_filename(spec: RingSpec, side: DrivingSide) -> str:

@@ -380,7 +380,7 @@ class RoadGeometry:
         return result
 
 
-@lru_cache(maxsize=8)
+@lru_cache(maxsize=64)
 def road_geometry(net_file: Path) -> RoadGeometry:
     """The geometry of a network file, parsed once per process."""
     return RoadGeometry.from_net_file(net_file)

@@ -13,7 +13,7 @@ from pathlib import Path
 
 import numpy as np
 
-from sumo_rl_drive.scenario import Scenario, draw_density
+from sumo_rl_drive.scenario import LaneTraffic, Scenario, draw_density, draw_speed
 from sumo_rl_drive.sim.cars import CAR_LENGTH_M, CAR_MIN_GAP_M, CAR_TAU_S
 from sumo_rl_drive.sim.network import RING_EDGES
 from sumo_rl_drive.sim.road import RoadGeometry
@@ -52,6 +52,7 @@ class TrafficPlan:
 
     ego: EgoPlacement
     cars: tuple[CarPlacement, ...]
+    lane_speeds: tuple[float, float]  # this episode's cruising speed per lane [m/s]
 
 
 def vtype_id(lane: int) -> str:
@@ -66,7 +67,8 @@ def route_id(edge: str) -> str:
 
 def laps_needed(scenario: Scenario, geometry: RoadGeometry) -> int:
     """Route repeats so that no car reaches its route's end within an episode."""
-    fastest = max(scenario.traffic.traveling.speed_kmh, scenario.traffic.passing.speed_kmh, 200.0)
+    t = scenario.traffic
+    fastest = max(t.traveling.speed_range[1], t.passing.speed_range[1], 200.0)
     return math.ceil(scenario.episode.length_s * fastest / KMH_PER_MS / geometry.length) + 2
 
 
@@ -91,7 +93,10 @@ def plan_traffic(
     ego_kmh = float(rng.uniform(*sp)) if isinstance(sp, tuple) else float(sp)
     ego = EgoPlacement(ego_lane, ego_s, ego_kmh / KMH_PER_MS)
     cars: list[CarPlacement] = []
+    speeds: list[float] = []
     for lane, traffic in enumerate((scenario.traffic.traveling, scenario.traffic.passing)):
+        speed = draw_speed(traffic, rng) / KMH_PER_MS
+        speeds.append(speed)
         lane_len = geometry.length  # lane centre lengths differ by ±π·w; cars are placed on s
         n = int(round(draw_density(traffic, rng) * lane_len / 1000.0))
         if n == 0:
@@ -105,21 +110,35 @@ def plan_traffic(
         for i in range(n):
             s = (phase + i * spacing) % lane_len
             cars.append(
-                CarPlacement(f"{tag}.{LANES[lane][0]}{i}", lane, s, traffic.speed_kmh / KMH_PER_MS)
+                CarPlacement(f"{tag}.{LANES[lane][0]}{i}", lane, s, speed)
             )
-    return TrafficPlan(ego, tuple(cars))
+    return TrafficPlan(ego, tuple(cars), (speeds[0], speeds[1]))
+
+
+def nominal_speed(traffic: LaneTraffic) -> float:
+    """The speed a lane's vehicle type is written with [m/s]: the lane's speed, or the top
+    of its range (the bridge sets each episode's own)."""
+    return traffic.speed_range[1] / KMH_PER_MS
 
 
 def types_and_routes_xml(
-    scenario: Scenario, geometry: RoadGeometry, ego_length: float, ego_width: float
+    scenario: Scenario,
+    geometry: RoadGeometry,
+    ego_length: float,
+    ego_width: float,
+    lane_speeds: tuple[float, float] | None = None,
 ) -> str:
-    """The ``<routes>`` body lines: vehicle types and one looping route per edge."""
+    """The ``<routes>`` body lines: vehicle types (background cars at ``lane_speeds``
+    [m/s], default :func:`nominal_speed`) and one looping route per edge."""
     lines = []
-    for lane, traffic in enumerate((scenario.traffic.traveling, scenario.traffic.passing)):
+    lanes = (scenario.traffic.traveling, scenario.traffic.passing)
+    if lane_speeds is None:
+        lane_speeds = (nominal_speed(lanes[0]), nominal_speed(lanes[1]))
+    for lane, speed in enumerate(lane_speeds):
         lines.append(
             f'    <vType id="{vtype_id(lane)}" length="{CAR_LENGTH_M:g}" '
             f'minGap="{CAR_MIN_GAP_M:g}" '
-            f'tau="{CAR_TAU_S:g}" maxSpeed="{traffic.speed_kmh / KMH_PER_MS:.4f}" speedFactor="1" '
+            f'tau="{CAR_TAU_S:g}" maxSpeed="{speed:.4f}" speedFactor="1" '
             f'speedDev="0" sigma="0" accel="2.6" decel="4.5" emergencyDecel="9" '
             f'lcStrategic="-1" lcCooperative="-1" lcSpeedGain="0" lcKeepRight="0" '
             f'color="{"0.6,0.6,0.9" if lane == 0 else "0.9,0.6,0.3"}"/>'
@@ -151,7 +170,8 @@ def write_route_file(
     plan: TrafficPlan | None = None,
 ) -> Path:
     """Write types, routes and (with ``plan``) the placed cars and ego, departing at 0."""
-    body = [types_and_routes_xml(scenario, geometry, ego_length, ego_width)]
+    speeds = plan.lane_speeds if plan is not None else None
+    body = [types_and_routes_xml(scenario, geometry, ego_length, ego_width, speeds)]
     if plan is not None:
         entries = []
         for car in plan.cars:

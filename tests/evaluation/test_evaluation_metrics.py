@@ -18,7 +18,7 @@ from sumo_rl_drive.evaluation.metrics import (
 
 DT = 0.1  # [s]
 RING = 1770.0  # [m]
-CAR_COLUMNS = ["t", "vehicle", "ring_s", "lane"]
+CAR_COLUMNS = ["t", "vehicle", "ring_s", "lane", "speed", "desired"]
 
 
 def _times(n: int) -> list[float]:
@@ -49,15 +49,23 @@ def no_cars() -> pd.DataFrame:
 
 
 def car_track(
-    vehicle: str, ego: pd.DataFrame, deltas: Sequence[float] | np.ndarray, lane: int
+    vehicle: str,
+    ego: pd.DataFrame,
+    deltas: Sequence[float] | np.ndarray,
+    lane: int,
+    speed: float | Sequence[float] = 25.0,
+    desired: float = 25.0,
 ) -> pd.DataFrame:
-    """A car at ``ego.ring_s + delta`` (wrapped onto the ring) at the ego's first steps."""
+    """A car at ``ego.ring_s + delta`` (wrapped onto the ring) at the ego's first steps,
+    driving ``speed`` [m/s] with cruising speed ``desired``."""
     n = len(deltas)
     return pd.DataFrame({
         "t": ego["t"].iloc[:n].to_numpy(),
         "vehicle": vehicle,
         "ring_s": (ego["ring_s"].iloc[:n].to_numpy() + np.asarray(deltas)) % RING,
         "lane": lane,
+        "speed": speed,
+        "desired": desired,
     })  # fmt: skip
 
 
@@ -258,3 +266,59 @@ def test_single_step_has_no_jerk() -> None:
 def test_metrics_have_exactly_the_columns() -> None:
     m = episode_metrics(make_ego(3), no_cars(), DT, RING)
     assert list(m) == METRIC_COLUMNS
+
+
+# ---------------------------------------------------------------- safety margins
+# make_ego drives 100 km/h (27.78 m/s); car lengths 5 m, so a centre distance d is a
+# bumper gap of d - 5 m.
+V_EGO = 100.0 / 3.6
+
+
+def test_headway_and_ttc_to_the_closest_leader() -> None:
+    ego = make_ego(3)
+    near = car_track("near", ego, [35.0, 30.0, 25.0], lane=0, speed=V_EGO - 5.0)
+    far = car_track("far", ego, [80.0, 80.0, 80.0], lane=0, speed=V_EGO - 10.0)
+    m = episode_metrics(ego, pd.concat([near, far]), DT, RING)
+    assert m["min_headway_s"] == pytest.approx(20.0 / V_EGO)  # gap 20 m at the last step
+    assert m["min_ttc_s"] == pytest.approx(20.0 / 5.0)
+
+
+def test_ttc_is_nan_when_never_closing_and_cars_in_other_lanes_do_not_count() -> None:
+    ego = make_ego(3)
+    faster = car_track("faster", ego, [20.0, 21.0, 22.0], lane=0, speed=V_EGO + 3.0)
+    beside = car_track("beside", ego, [8.0, 8.0, 8.0], lane=1, speed=V_EGO - 20.0)
+    m = episode_metrics(ego, pd.concat([faster, beside]), DT, RING)
+    assert m["min_headway_s"] == pytest.approx(15.0 / V_EGO)
+    assert math.isnan(m["min_ttc_s"])
+
+
+def test_no_leader_gives_nan_margins() -> None:
+    ego = make_ego(3)
+    behind = car_track("behind", ego, [-30.0, -30.0, -30.0], lane=0)
+    m = episode_metrics(ego, behind, DT, RING)
+    assert math.isnan(m["min_headway_s"]) and math.isnan(m["min_ttc_s"])
+
+
+def test_leader_found_across_the_ring_seam() -> None:
+    ego = make_ego(1, ring_s=RING - 10.0)
+    ahead = car_track("ahead", ego, [25.0], lane=0, speed=V_EGO - 2.0)  # at s = 15 m
+    m = episode_metrics(ego, ahead, DT, RING)
+    assert m["min_headway_s"] == pytest.approx(20.0 / V_EGO)
+    assert m["min_ttc_s"] == pytest.approx(10.0)
+
+
+def test_held_up_counts_slowed_cars_behind_in_the_ego_lane() -> None:
+    ego = make_ego(4)
+    slowed = car_track("slowed", ego, [-20.0] * 4, lane=0, speed=[36.0, 30.0, 28.0, 27.9],
+                       desired=36.1)  # fmt: skip
+    free = car_track("free", ego, [-60.0] * 4, lane=0, speed=36.0, desired=36.1)  # within 1 km/h
+    other_lane = car_track("other", ego, [-20.0] * 4, lane=1, speed=20.0, desired=36.1)
+    ahead = car_track("ahead", ego, [40.0] * 4, lane=0, speed=20.0, desired=36.1)
+    m = episode_metrics(ego, pd.concat([slowed, free, other_lane, ahead]), DT, RING)
+    assert m["held_up_veh_s"] == pytest.approx(3 * DT)  # "slowed" at its last 3 steps
+
+
+def test_no_cars_hold_nobody_up() -> None:
+    m = episode_metrics(make_ego(5), no_cars(), DT, RING)
+    assert m["held_up_veh_s"] == 0.0
+    assert math.isnan(m["min_headway_s"]) and math.isnan(m["min_ttc_s"])

@@ -27,9 +27,11 @@ RUN = "import sys; from sumo_rl_drive.cli import main; sys.exit(main(sys.argv[1:
 CHECKPOINT = ROOT / "agents" / "highway-a3c.pt"
 HEADER = (
     "| scenario | policy | return | coll./1000 s | off-road | episode s | km/h | trav. lane "
-    "| lane ch. | overtakes | gap at change m | jerk m/s³ |"
+    "| lane ch. | overtakes | gap at change m | jerk m/s³ | min headway s | min TTC s "
+    "| held up veh·s |"
 )
-RULE = "|---|---|---|---|---|---|---|---|---|---|---|---|"
+RULE = "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"
+MARGINS_ZERO = " 0.00 ± 0.00 | 0.0 ± 0.0 | 0 ± 0 |"  # the last three columns, metrics 0 ± 0
 
 
 def cli(*args: str, tmp: Path) -> subprocess.CompletedProcess[str]:
@@ -71,6 +73,9 @@ def results_dir(tmp_path: Path) -> Path:
             "overtakes": (11.75, 1.5),
             "lane_change_gap_m": (41.125, 5.25),
             "mean_abs_jerk": (0.4, 0.03),
+            "min_headway_s": (0.84, 0.1),
+            "min_ttc_s": (None, None),
+            "held_up_veh_s": (412.0, 30.5),
         },
     )
     write_summary(
@@ -98,22 +103,35 @@ EXPECTED_TABLE = "\n".join(
         HEADER,
         RULE,
         "| highway | a3c | 1776 ± 27 | 0.00 ± 0.00 | 0.0 ± 0.0 | 200.0 ± 0.0 | 108.6 ± 1.2 "
-        "| 0.02 ± 0.01 | 1.0 ± 0.0 | 11.8 ± 1.5 | 41.1 ± 5.2 | 0.40 ± 0.03 |",
+        "| 0.02 ± 0.01 | 1.0 ± 0.0 | 11.8 ± 1.5 | 41.1 ± 5.2 | 0.40 ± 0.03 | 0.84 ± 0.10 | – "
+        "| 412 ± 30 |",
         "| highway | a3c+guard | 1778 ± 28 | 0.00 ± 0.00 | 0.0 ± 0.0 | 200.0 ± 0.0 | 0.0 ± 0.0 "
-        "| 0.00 ± 0.00 | 0.0 ± 0.0 | 0.0 ± 0.0 | 41.2 ± 5.1 | 0.00 ± 0.00 |",
+        "| 0.00 ± 0.00 | 0.0 ± 0.0 | 0.0 ± 0.0 | 41.2 ± 5.1 | 0.00 ± 0.00 |" + MARGINS_ZERO,
         "| highway | keep-lane | 1551 ± 18 | 0.00 ± 0.00 | 0.0 ± 0.0 | 0.0 ± 0.0 | 0.0 ± 0.0 "
-        "| 0.00 ± 0.00 | 0.0 ± 0.0 | 0.0 ± 0.0 | – | 0.00 ± 0.00 |",
+        "| 0.00 ± 0.00 | 0.0 ± 0.0 | 0.0 ± 0.0 | – | 0.00 ± 0.00 |" + MARGINS_ZERO,
         "| highway-sparse | a3c (a3c-rl-only) | 1695 ± 72 | 0.00 ± 0.00 | 0.0 ± 0.0 "
         "| 0.0 ± 0.0 | 0.0 ± 0.0 | 0.00 ± 0.00 | 0.0 ± 0.0 | 0.0 ± 0.0 | 0.0 ± 0.0 "
-        "| 0.00 ± 0.00 |",
+        "| 0.00 ± 0.00 |" + MARGINS_ZERO,
         "| highway-sparse | sumo | 1730 ± 15 | 125.00 ± 375.00 | 0.9 ± 0.3 | 0.0 ± 0.0 "
-        "| 0.0 ± 0.0 | 0.00 ± 0.00 | 0.0 ± 0.0 | 0.0 ± 0.0 | 0.0 ± 0.0 | 0.00 ± 0.00 |",
+        "| 0.0 ± 0.0 | 0.00 ± 0.00 | 0.0 ± 0.0 | 0.0 ± 0.0 | 0.0 ± 0.0 | 0.00 ± 0.00 |"
+        + MARGINS_ZERO,
     ]
 )
 
 
 def test_table_of_hand_written_summaries(results_dir: Path) -> None:
     assert results_table(results_dir) == EXPECTED_TABLE
+
+
+def test_summaries_from_before_the_safety_margins_show_dashes(tmp_path: Path) -> None:
+    write_summary(tmp_path / "highway" / "sumo", "sumo", **{"return": (1694.0, 2.0)})
+    summary = tmp_path / "highway" / "sumo" / "summary.csv"
+    old = pd.read_csv(summary).drop(
+        columns=[f"{c}_{s}" for c in ("min_headway_s", "min_ttc_s", "held_up_veh_s")
+                 for s in ("mean", "std")]  # fmt: skip
+    )
+    old.to_csv(summary, index=False)
+    assert results_table(tmp_path).splitlines()[2].endswith("| 0.00 ± 0.00 | – | – | – |")
 
 
 def test_results_table_command_prints_the_table(
@@ -215,7 +233,7 @@ def test_results_run_evaluates_into_the_table_layout(tmp_path: Path) -> None:
     assert lines[3].startswith("| highway | sumo | ")
     for line in lines[2:]:
         cells = line.split(" | ")
-        assert len(cells) == 12
+        assert len(cells) == 15
         assert cells[3] == "0.00 ± 0.00"  # no collision in 5 s
         assert cells[5] == "5.0 ± 0.0"  # the whole 5 s episode
     assert res.stdout == results_table(out) + "\n"

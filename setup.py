@@ -19,10 +19,10 @@ from setuptools.command.build_py import build_py
 ROOT = Path(__file__).resolve().parent
 DATA_DIR = Path("sumo_rl_drive", "data")
 
-# folder -> file patterns, not recursive (agents/highway-a3c/, the policy's training
+# folder -> file patterns relative to it, not recursive (agents/highway-a3c/, the policy's training
 # reports and plots, stays out); sumo_rl_drive/builtin.py's SHIPPED_DATA, a test compares
 SHIPPED_DATA = {
-    "routes": ("*.yaml",),
+    "routes": ("*.yaml", "generalist/*.yaml", "validation/*.yaml"),
     "networks": ("*.xml",),
     "agents": ("*.yaml", "*.pt"),
 }
@@ -35,7 +35,7 @@ def shipped_files() -> list[tuple[Path, Path]]:
         files = sorted({p for pattern in patterns for p in (ROOT / folder).glob(pattern)})
         if not files:
             raise RuntimeError(f"{ROOT / folder}: no {' '.join(patterns)} to ship")
-        pairs += [(f, DATA_DIR / folder / f.name) for f in files if f.is_file()]
+        pairs += [(f, DATA_DIR / f.relative_to(ROOT)) for f in files if f.is_file()]
     return pairs
 
 

@@ -28,7 +28,7 @@ INSTALLED_DATA = PACKAGE_DIR / "data"
 """The installed package's copy of the shipped data (absent in a checkout)."""
 
 SHIPPED_DATA: dict[str, tuple[str, ...]] = {
-    "routes": ("*.yaml",),
+    "routes": ("*.yaml", "generalist/*.yaml", "validation/*.yaml"),
     "networks": ("*.xml",),
     "agents": ("*.yaml", "*.pt"),
 }

@@ -44,7 +44,7 @@ def _run(args: list[str], cwd: Path, env: dict[str, str]) -> subprocess.Complete
 def _shipped_from_checkout() -> set[str]:
     """The data paths the wheel must hold: SHIPPED_DATA's patterns over the checkout."""
     return {
-        f"{DATA}/{folder}/{p.name}"
+        f"{DATA}/{p.relative_to(ROOT).as_posix()}"
         for folder, patterns in builtin.SHIPPED_DATA.items()
         for pattern in patterns
         for p in (ROOT / folder).glob(pattern)

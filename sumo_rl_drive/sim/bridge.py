@@ -23,7 +23,9 @@ from sumo_rl_drive.errors import SimulationError
 from sumo_rl_drive.scenario import Scenario
 from sumo_rl_drive.sim.cars import front_of
 from sumo_rl_drive.sim.road import RoadGeometry
+from sumo_rl_drive.units import KMH_PER_MS
 from sumo_rl_drive.sim.routes import (
+    EGO_SUMO_SPEED_KMH,
     EGO_SUMO_TYPE,
     EGO_TYPE,
     TrafficPlan,
@@ -249,6 +251,9 @@ class SumoBridge:
                 )
                 ls.vehicle.setLaneChangeMode(car.vehicle_id, 0)
             edge, pos = g.edge_position(plan.ego.s + self.ego_length / 2)
+            ego_speed = plan.ego.speed
+            if self.sumo_drives_ego:  # SUMO inserts no car above its type's top speed
+                ego_speed = min(ego_speed, EGO_SUMO_SPEED_KMH / KMH_PER_MS)
             ls.vehicle.add(
                 EGO_ID,
                 route_id(edge),
@@ -256,7 +261,7 @@ class SumoBridge:
                 depart="now",
                 departLane=str(plan.ego.lane),
                 departPos=f"{pos:.3f}",
-                departSpeed=f"{plan.ego.speed:.4f}",
+                departSpeed=f"{ego_speed:.4f}",
             )
             if not self.sumo_drives_ego:
                 ls.vehicle.setSpeedMode(EGO_ID, 0)

@@ -160,7 +160,8 @@ def build_parser(handlers: Mapping[str, Handler]) -> argparse.ArgumentParser:
         "--scenario",
         default=DEFAULT_SCENARIO,
         metavar=SCENARIO_ARG,
-        help=f"{SCENARIO_HELP} (default: %(default)s)",
+        help=f"{SCENARIO_HELP}, or a scenario set file (a member drawn per episode) "
+        "(default: %(default)s)",
     )
     tr.add_argument(
         "--agent",
@@ -219,7 +220,8 @@ def build_parser(handlers: Mapping[str, Handler]) -> argparse.ArgumentParser:
         "--eval-scenario",
         nargs="+",
         metavar="FILE|NAME",
-        help=f"scenarios to evaluate on, {SCENARIO_HELP} (default: the training scenario)",
+        help=f"scenarios to evaluate on, {SCENARIO_HELP}; a set file stands for its members "
+        "(default: the training scenario)",
     )
     ev_group.add_argument(
         "--eval-episodes",
@@ -261,8 +263,8 @@ def build_parser(handlers: Mapping[str, Handler]) -> argparse.ArgumentParser:
         "--scenario",
         action="append",
         metavar=SCENARIO_ARG,
-        help=f"scenario to drive, repeat for several: {SCENARIO_HELP} "
-        f"(default: {' '.join(DISTIL_SCENARIOS)})",
+        help=f"scenario to drive, repeat for several: {SCENARIO_HELP}, or a set file (its "
+        f"members) (default: {' '.join(DISTIL_SCENARIOS)})",
     )
     di.add_argument(
         "--rounds", type=int, default=8, metavar="N", help="DAgger rounds (default: %(default)s)"

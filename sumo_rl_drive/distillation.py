@@ -31,7 +31,8 @@ from sumo_rl_drive.env.highway import HighwayCruiseEnv
 from sumo_rl_drive.errors import ConfigError
 from sumo_rl_drive.policies.guard import CutInGuard
 from sumo_rl_drive.policies.trained import policy_env
-from sumo_rl_drive.scenario import Scenario, load_scenario
+from sumo_rl_drive.scenario import Scenario
+from sumo_rl_drive.scenario_set import as_set, load_scenario_or_set
 from sumo_rl_drive.seeds import check_seed
 
 
@@ -82,7 +83,7 @@ def distil_guard(
 ) -> list[RoundReport]:
     """Write ``out``: the checkpoint with its actor replaced by the distilled student, and
     one row per round in ``out`` with the suffix ``.csv``. Each round's episodes are
-    shared out over ``scenarios`` in turn (driven with the checkpoint's action frame,
+    shared out over ``scenarios`` in turn (a set file stands for its members; driven with the checkpoint's action frame,
     ``cfg.length_s`` long, then ``cfg.starts_per_round`` of ``cfg.start_length_s``);
     they have seeds ``cfg.seed`` onward, the starts after all the long episodes. The
     checkpoint and the scenarios are files or shipped names (:mod:`sumo_rl_drive.builtin`).
@@ -116,7 +117,7 @@ def distil_guard(
     output_files.check_output_file(out, "--out")
     output_files.check_output_file(rounds_csv, "--out")
     ckpt = read_checkpoint(checkpoint)
-    loaded = [load_scenario(sc) for sc in scenarios]
+    loaded = [m for sc in scenarios for m in as_set(load_scenario_or_set(sc)).members]
     threads = torch.get_num_threads()
     torch.set_num_threads(1)  # one core per process, as the workers; faster for one sample
     try:
@@ -166,9 +167,7 @@ def _distil(
                 seeds = range(first_seed + j, first_seed + count, n)  # k-th: scenario k % n
                 if not seeds:
                     continue
-                episode = scenario.episode.model_copy(update={"length_s": length_s})
-                sized = scenario.model_copy(update={"episode": episode})
-                env = policy_env(ckpt, sized)
+                env = policy_env(ckpt, scenario.with_length(length_s))
                 try:
                     for seed in seeds:
                         end = _drive(env, seed, student, teacher, guard, data, cfg, rng)

@@ -1,4 +1,4 @@
-# The generalist driver's training distribution (a scenario set, see docs/scenarios.md):
+# The generalist driver's training distribution (a scenario set, README "Scenario sets"):
 # ten members, one per network and driving side (five rings, radius 130-270 m, 1.7-2.9 km,
 # none of them in routes/validation/), each with one speed band (slow: traveling 60-80,
 # passing 100-125 km/h; mid: 80-95 / 110-140; fast: 95-110 / 125-150) and densities drawn

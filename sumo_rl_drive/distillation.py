@@ -83,8 +83,9 @@ def distil_guard(
 ) -> list[RoundReport]:
     """Write ``out``: the checkpoint with its actor replaced by the distilled student, and
     one row per round in ``out`` with the suffix ``.csv``. Each round's episodes are
-    shared out over ``scenarios`` in turn (a set file stands for its members; driven with the checkpoint's action frame,
-    ``cfg.length_s`` long, then ``cfg.starts_per_round`` of ``cfg.start_length_s``);
+    shared out over ``scenarios`` in turn (a set file stands for its members; driven
+    with the checkpoint's action frame, ``cfg.length_s`` long, then
+    ``cfg.starts_per_round`` of ``cfg.start_length_s``);
     they have seeds ``cfg.seed`` onward, the starts after all the long episodes. The
     checkpoint and the scenarios are files or shipped names (:mod:`sumo_rl_drive.builtin`).
 

@@ -36,6 +36,8 @@ TRAJECTORY = "trajectory.csv"  # the ego and every car within 200 m, each step
 EVALUATION_META = "evaluation.yaml"  # policy, checkpoint, scenario, network, seeds
 PASSING_TRACK_PNG = "passing_track.png"  # `report DIR`: the first overtake's track
 OVERTAKE_FRAMES_PNG = "overtake_frames.png"  # `report DIR`: frames around it
+WORST_TRACK_PNG = "worst_episode_track.png"  # `report DIR`: the lowest return's last 16 s
+WORST_FRAMES_PNG = "worst_episode_frames.png"  # `report DIR`: frames of its end
 
 EVALUATION_OUTPUTS = (
     EVALUATION,
@@ -43,6 +45,8 @@ EVALUATION_OUTPUTS = (
     SUMMARY,
     PASSING_TRACK_PNG,
     OVERTAKE_FRAMES_PNG,
+    WORST_TRACK_PNG,
+    WORST_FRAMES_PNG,
 )
 """What a new evaluation replaces in its folder."""
 

@@ -76,7 +76,8 @@ def run_results(
     ``out/<scenario stem>/<policy folder>/``. The ``a3c`` policies act from
     ``checkpoint`` and are written into ``a3c_folder`` (and ``a3c_folder-guard``).
     Scenarios and the checkpoint are files or shipped names
-    (:mod:`sumo_rl_drive.builtin`); a folder stands for its ``*.yaml`` files. ``length_s`` replaces the scenarios' episode length.
+    (:mod:`sumo_rl_drive.builtin`); a folder stands for its ``*.yaml`` files.
+    ``length_s`` replaces the scenarios' episode length.
     ``done(scenario, policy, folder)`` is called after each evaluation. Every scenario file
     is loaded before the first evaluation starts, so a bad one stops the run before
     anything is written; so are the seeds and every output folder.
@@ -111,6 +112,7 @@ def run_results(
         names[name], given[name] = file, scenario
         load_scenario(file)
     output_files.check_output_dir(out, "--out", create=False)
+
     def folder_of(label: str) -> str:
         return policy_folder(label.replace("a3c", a3c_folder, 1))
 

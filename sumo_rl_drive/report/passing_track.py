@@ -1,6 +1,7 @@
-"""The passing track (like the paper's overtaking figure) and a frame strip of one overtake.
+"""The passing track (like the paper's overtaking figure) and a frame strip of one overtake;
+the same two pictures of the end of the worst episode.
 
-Both are drawn from an evaluation folder's ``trajectory.csv``: the ego and the nearby
+All are drawn from an evaluation folder's ``trajectory.csv``: the ego and the nearby
 cars at 1 s intervals along the unrolled ring, lanes drawn, speed shown by colour.
 """
 
@@ -37,6 +38,11 @@ def first_overtake(traj: pd.DataFrame) -> tuple[int, float] | None:
     return None
 
 
+def episode_end(traj: pd.DataFrame, episode: int) -> float:
+    """The time of an episode's last step [s]."""
+    return float(traj.loc[traj["episode"] == episode, "t"].max())
+
+
 def plot_passing_track(
     traj: pd.DataFrame, out: Path, ring_length: float, window_s: float = 16.0
 ) -> Path | None:
@@ -45,6 +51,21 @@ def plot_passing_track(
     if found is None:
         return None
     ep, t_change = found
+    title = f"passing track, episode {ep}, 1 s intervals around t = {t_change:.1f} s"
+    return plot_track(traj, out, ring_length, ep, t_change, window_s, title)
+
+
+def plot_track(
+    traj: pd.DataFrame,
+    out: Path,
+    ring_length: float,
+    ep: int,
+    t_change: float,
+    window_s: float,
+    title: str,
+) -> Path | None:
+    """The ego and cars within 200 m every 1 s of episode ``ep``, ``window_s`` around
+    ``t_change`` [s]."""
     g = traj[
         (traj["episode"] == ep)
         & (traj["t"] >= t_change - window_s / 2)
@@ -77,19 +98,22 @@ def plot_passing_track(
     ax.set_xlabel("distance along the ring from the ego's first position [m]")
     ax.set_ylabel("lateral offset [m] (+ left)")
     ax.set_ylim(-5, 5)
-    ax.set_title(
-        f"passing track, episode {ep}, 1 s intervals around t = {t_change:.1f} s "
-        f"(ego speed labelled in km/h)"
-    )
+    ax.set_title(f"{title} (ego speed labelled in km/h)")
     ax.legend(loc="lower right", fontsize=8)
     fig.tight_layout()
     return _save(fig, out)
 
 
 def frame_strip(
-    traj: pd.DataFrame, net_file: Path, out: Path, frames: int = 6, spacing_s: float = 2.0
+    traj: pd.DataFrame,
+    net_file: Path,
+    out: Path,
+    frames: int = 6,
+    spacing_s: float = 2.0,
+    at: tuple[int, float] | None = None,
 ) -> Path | None:
-    """A vertical strip of env-renderer frames around the first lane change."""
+    """A vertical strip of env-renderer frames around the first lane change (or around
+    ``at`` = (episode, time [s]))."""
     from PIL import Image
 
     from sumo_rl_drive.env.render import draw_frame
@@ -98,7 +122,7 @@ def frame_strip(
     from sumo_rl_drive.sim.road import road_geometry
     from sumo_rl_drive.vehicle.model import VehicleParams, VehicleState
 
-    found = first_overtake(traj)
+    found = first_overtake(traj) if at is None else at
     if found is None:
         return None
     ep, t_change = found

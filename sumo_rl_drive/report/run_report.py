@@ -50,6 +50,40 @@ def _evaluation_plots(run_dir: Path) -> list[Path]:
                 out.append(strip)
     else:
         print(f"{run_dir}: the ego never changed to the passing lane; no passing track drawn")
+    out += _worst_episode(run_dir, traj, net_file, ring_length)
+    return out
+
+
+def _worst_episode(
+    run_dir: Path, traj: pd.DataFrame, net_file: Path | None, ring_length: float
+) -> list[Path]:
+    """The last 16 s of the lowest-return episode (its track, and frames of its end)."""
+    from sumo_rl_drive.report.passing_track import episode_end, frame_strip, plot_track
+
+    table = run_dir / output_files.EVALUATION
+    if not table.exists() or traj.empty:
+        return []
+    ev = pd.read_csv(table)
+    if ev.empty:
+        return []
+    worst = ev.loc[ev["return"].idxmin()]
+    ep = int(worst["episode"])
+    end = episode_end(traj, ep)
+    how = "collision" if worst["collisions"] else "off the road" if worst["offroad"] else "end"
+    title = (
+        f"worst episode {ep} (seed {int(worst['seed'])}, return {worst['return']:.0f}): "
+        f"last 16 s to the {how} at {end:.1f} s"
+    )
+    out = []
+    track = plot_track(traj, run_dir / output_files.WORST_TRACK_PNG, ring_length, ep,
+                       end - 8.0, 16.0, title)  # fmt: skip
+    if track:
+        out.append(track)
+    if net_file is not None:
+        strip = frame_strip(traj, net_file, run_dir / output_files.WORST_FRAMES_PNG,
+                            frames=6, spacing_s=1.0, at=(ep, round(end - 2.5, 1)))  # fmt: skip
+        if strip:
+            out.append(strip)
     return out
 
 

@@ -23,7 +23,6 @@ from sumo_rl_drive.errors import SimulationError
 from sumo_rl_drive.scenario import Scenario
 from sumo_rl_drive.sim.cars import front_of
 from sumo_rl_drive.sim.road import RoadGeometry
-from sumo_rl_drive.units import KMH_PER_MS
 from sumo_rl_drive.sim.routes import (
     EGO_SUMO_SPEED_KMH,
     EGO_SUMO_TYPE,
@@ -35,6 +34,7 @@ from sumo_rl_drive.sim.routes import (
     vtype_id,
     write_route_file,
 )
+from sumo_rl_drive.units import KMH_PER_MS
 
 EGO_ID = "ego"
 CONTEXT_RANGE_M = 200.0

@@ -109,9 +109,7 @@ def plan_traffic(
             phase = float(rng.uniform(0, spacing))
         for i in range(n):
             s = (phase + i * spacing) % lane_len
-            cars.append(
-                CarPlacement(f"{tag}.{LANES[lane][0]}{i}", lane, s, speed)
-            )
+            cars.append(CarPlacement(f"{tag}.{LANES[lane][0]}{i}", lane, s, speed))
     return TrafficPlan(ego, tuple(cars), (speeds[0], speeds[1]))
 
 

@@ -223,8 +223,11 @@ def test_replay_matches_the_recording_bit_for_bit(case: str) -> None:
         for name in sorted(got)
         if got[name].shape != want[name].shape
         or got[name].dtype != want[name].dtype
-        or (got[name].tobytes() != want[name].tobytes() if to_the_bit else not _close(
-            got[name], want[name]))
+        or (
+            got[name].tobytes() != want[name].tobytes()
+            if to_the_bit
+            else not _close(got[name], want[name])
+        )
     ]
     mode = "to the bit" if to_the_bit else f"to 1e-9 (recorded on: {recorded_on})"
     assert not bad, f"compared {mode}:\n" + "\n".join(bad)

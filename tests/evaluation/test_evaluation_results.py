@@ -127,8 +127,11 @@ def test_summaries_from_before_the_safety_margins_show_dashes(tmp_path: Path) ->
     write_summary(tmp_path / "highway" / "sumo", "sumo", **{"return": (1694.0, 2.0)})
     summary = tmp_path / "highway" / "sumo" / "summary.csv"
     old = pd.read_csv(summary).drop(
-        columns=[f"{c}_{s}" for c in ("min_headway_s", "min_ttc_s", "held_up_veh_s")
-                 for s in ("mean", "std")]  # fmt: skip
+        columns=[
+            f"{c}_{s}"
+            for c in ("min_headway_s", "min_ttc_s", "held_up_veh_s")
+            for s in ("mean", "std")
+        ]  # fmt: skip
     )
     old.to_csv(summary, index=False)
     assert results_table(tmp_path).splitlines()[2].endswith("| 0.00 ± 0.00 | – | – | – |")

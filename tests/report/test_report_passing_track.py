@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import pandas as pd
@@ -140,3 +141,41 @@ def test_report_of_an_evaluation_without_a_lane_change(
     _evaluation_folder(tmp_path, on_the_ring(trajectory(None)))
     assert write_report(tmp_path) == []  # a valid evaluation, nothing to draw: no error
     assert "never changed to the passing lane" in capsys.readouterr().out
+
+
+def test_report_draws_the_end_of_the_worst_episode(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    traj = pd.concat([trajectory(10.05, episode=0), trajectory(None, episode=1, n=120)])
+    _evaluation_folder(tmp_path, on_the_ring(traj))
+    pd.DataFrame(
+        {
+            "policy": "a3c",
+            "episode": [0, 1],
+            "seed": [1000, 1001],
+            "return": [180.0, 95.5],
+            "collisions": [0, 1],
+            "offroad": [0, 0],
+        }  # fmt: skip
+    ).to_csv(tmp_path / "evaluation.csv", index=False)
+    from sumo_rl_drive.report import passing_track
+
+    drawn: list[tuple[int, float, str]] = []
+    real = passing_track.plot_track
+
+    def spy(traj: pd.DataFrame, out: Path, ring: float, ep: int, t: float, *rest: Any) -> Any:
+        drawn.append((ep, t, rest[-1]))
+        return real(traj, out, ring, ep, t, *rest)
+
+    monkeypatch.setattr(passing_track, "plot_track", spy)
+    paths = write_report(tmp_path)
+    assert [p.name for p in paths] == [
+        "passing_track.png",
+        "overtake_frames.png",
+        "worst_episode_track.png",
+        "worst_episode_frames.png",
+    ]
+    assert all(p.read_bytes()[:8] == PNG_MAGIC for p in paths)
+    ep, t, title = drawn[-1]
+    assert ep == 1 and t == pytest.approx(12.0 - 8.0)  # centred 8 s before its end at 12 s
+    assert title.startswith("worst episode 1 (seed 1001, return 96): last 16 s to the collision")

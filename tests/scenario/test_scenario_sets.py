@@ -128,7 +128,8 @@ def test_scenario_check_prints_the_distribution(
 ) -> None:
     assert main(["scenario", "check", str(two_members)]) == 0
     out = capsys.readouterr().out.splitlines()
-    assert out[0] == f"{two_members}: ok (set both: 2 members, one drawn per episode, reward highway-paper)"
+    head = "ok (set both: 2 members, one drawn per episode, reward highway-paper)"
+    assert out[0] == f"{two_members}: {head}"
     assert out[1].startswith("   75.0%  a: ") and out[2].startswith("   25.0%  b: ")
 
 

@@ -123,6 +123,8 @@ def _train(a: argparse.Namespace) -> int:
             a.eval_every, tuple(a.eval_scenario or ()), a.eval_episodes, a.eval_seed
         ),
         tensorboard=a.tensorboard,
+        backend=a.backend,
+        address=a.address,
     )
 
 

@@ -244,6 +244,19 @@ def build_parser(handlers: Mapping[str, Handler]) -> argparse.ArgumentParser:
         help="also write the scalars as TensorBoard events into DIR/tensorboard (needs "
         "pip install -e '.[tensorboard]'; default: off)",
     )
+    tr.add_argument(
+        "--backend",
+        choices=("mp", "ray"),
+        default="mp",
+        help="where the workers run: mp, processes of this machine sharing memory; ray, "
+        "Ray actors with a parameter server (pip install -e '.[ray]') (default: %(default)s)",
+    )
+    tr.add_argument(
+        "--address",
+        metavar="ADDR",
+        help="with --backend ray: join this Ray cluster (`ray start --head` prints it; "
+        "default: start a local Ray with one CPU per worker)",
+    )
     tr.set_defaults(func=handlers["train"])
 
     rep = sub.add_parser("report", help="PNG plots of a training or evaluation folder")

@@ -13,6 +13,7 @@ from typing import Any
 
 import gymnasium
 
+from sumo_rl_drive.a3c.backend import BackendName
 from sumo_rl_drive.a3c.periodic_eval import PeriodicEvaluation
 from sumo_rl_drive.builtin import resolve_agent, resolve_scenario
 from sumo_rl_drive.env.highway import HighwayCruiseEnv
@@ -110,6 +111,8 @@ def run_training(
     init_from: Path | None = None,
     evaluation: EvalOptions = EvalOptions(),
     tensorboard: bool = False,
+    backend: BackendName = "mp",
+    address: str | None = None,
 ) -> int:
     """Validate the options and files, then train; returns the exit code. ``scenario``
     and ``agent`` are files or shipped names (:mod:`sumo_rl_drive.builtin`)."""
@@ -121,7 +124,10 @@ def run_training(
     check_seed(seed, "--seed")
     if workers < 1:
         raise ConfigError(f"--workers: {workers} must be >= 1")
-    check_workers(workers, "--workers")
+    if backend == "mp":
+        check_workers(workers, "--workers")  # this machine's cores; a cluster has its own
+    if address is not None and backend != "ray":
+        raise ConfigError("--address: only with --backend ray")
     if steps < 1:
         raise ConfigError(f"--steps: {steps} must be >= 1")
     scenario, agent = resolve_scenario(scenario), resolve_agent(agent)
@@ -129,6 +135,10 @@ def run_training(
     agent_cfg = load_agent(agent)
     periodic = evaluation.periodic(sc, agent_cfg.action_frame)
     run_folder.check_run_folder(out, resume, "--out")  # creates nothing
+    if backend == "ray":  # a missing extra or a bad address: before anything is written
+        from sumo_rl_drive.a3c.ray_backend import connect
+
+        connect(address, workers)
     resolved = {
         "scenario_file": str(Path(scenario).resolve()),
         "scenario": sc.model_dump(mode="json"),
@@ -160,6 +170,8 @@ def run_training(
             progress=progress,
             evaluation=periodic,
             tensorboard=tensorboard,
+            backend=backend,
+            ray_address=address,
         )
     )
     if not progress:  # else the trainer printed it below the bar

@@ -128,24 +128,41 @@ def checkpoint_payload(
 ) -> dict[str, Any] | None:
     """What :func:`save_checkpoint` writes: copies of the shared networks and optimizer
     statistics now, sealed with their digest; ``None`` if the weights are not finite."""
-    actor = {k: v.detach().clone() for k, v in shared.actor.state_dict().items()}
-    critic = {k: v.detach().clone() for k, v in shared.critic.state_dict().items()}
-    if not all(bool(torch.isfinite(t).all()) for t in (*actor.values(), *critic.values())):
+    state = models_state(shared)
+    weights = (*state["actor"].values(), *state["critic"].values())
+    if not all(bool(torch.isfinite(t).all()) for t in weights):
         return None
     payload = {
         "format": FORMAT,
         "agent": agent.model_dump(mode="json"),
         "obs_size": obs_size,
         "action_size": action_size,
-        "actor": actor,
-        "critic": critic,
-        "actor_optimizer": _clone(shared.actor_opt.state_dict()),
-        "critic_optimizer": _clone(shared.critic_opt.state_dict()),
+        **state,
         "progress": dict(vars(progress)),
         "rng": {"seed": seed, "worker_launches": list(worker_launches)},
     }
     seal(payload)
     return payload
+
+
+def models_state(shared: SharedModels) -> dict[str, Any]:
+    """Copies of the networks' and optimizers' state dicts: a checkpoint's ``actor``,
+    ``critic``, ``actor_optimizer`` and ``critic_optimizer``."""
+    return {
+        "actor": _clone(shared.actor.state_dict()),
+        "critic": _clone(shared.critic.state_dict()),
+        "actor_optimizer": _clone(shared.actor_opt.state_dict()),
+        "critic_optimizer": _clone(shared.critic_opt.state_dict()),
+    }
+
+
+def load_models_state(shared: SharedModels, state: dict[str, Any]) -> None:
+    """Copy :func:`models_state`'s entries (or a checkpoint payload's) into ``shared``, in
+    place (shared-memory tensors stay where they are)."""
+    shared.actor.load_state_dict(state["actor"])
+    shared.critic.load_state_dict(state["critic"])
+    shared.actor_opt.load_state_dict(state["actor_optimizer"])
+    shared.critic_opt.load_state_dict(state["critic_optimizer"])
 
 
 def write_payload(path: Path, payload: dict[str, Any]) -> None:
@@ -254,12 +271,8 @@ def restore_shared(ckpt: Checkpoint, shared: SharedModels, where: str = "checkpo
     Raises:
         CheckpointError: the saved tensors do not fit these networks.
     """
-    p = ckpt.payload
     try:
-        shared.actor.load_state_dict(p["actor"])
-        shared.critic.load_state_dict(p["critic"])
-        shared.actor_opt.load_state_dict(p["actor_optimizer"])
-        shared.critic_opt.load_state_dict(p["critic_optimizer"])
+        load_models_state(shared, ckpt.payload)
     except (RuntimeError, ValueError, KeyError, TypeError) as exc:
         raise CheckpointError(
             f"{where}: saved weights do not fit the model ({_first_line(exc)})"

@@ -8,6 +8,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Literal
 
+from sumo_rl_drive.a3c.backend import BACKENDS, BackendName
 from sumo_rl_drive.a3c.config import AgentConfig
 from sumo_rl_drive.a3c.periodic_eval import PeriodicEvaluation
 from sumo_rl_drive.a3c.tensorboard import require_tensorboard
@@ -71,6 +72,8 @@ class TrainConfig:
     resolved_config: Mapping[str, Any] = field(default_factory=dict)  # into config.yaml
     progress: bool = False  # tqdm bar on stderr and a final summary line on stdout
     start_method: Literal["spawn", "forkserver"] = "spawn"
+    backend: BackendName = "mp"  # where the workers run (sumo_rl_drive.a3c.backend)
+    ray_address: str | None = None  # backend "ray": join this cluster (None: a local Ray)
     join_timeout_s: float = 30.0  # after the budget, wait this long, then terminate [s]
     max_worker_restarts: int = 10  # replacements allowed per session before giving up
     monitor: Callable[[TrainerStatus], None] | None = None  # called every tick (~50 ms)
@@ -90,6 +93,7 @@ class TrainConfig:
             ),
             (self.join_timeout_s > 0, "join_timeout_s", "> 0"),
             (self.max_worker_restarts >= 0, "max_worker_restarts", ">= 0"),
+            (self.backend in BACKENDS, "backend", " or ".join(repr(b) for b in BACKENDS)),
             (
                 not (self.resume and self.init_from is not None),
                 "init_from",

@@ -33,9 +33,9 @@ from tqdm import tqdm
 
 from sumo_rl_drive import output_files
 from sumo_rl_drive.a3c import run_folder
+from sumo_rl_drive.a3c.backend import Backend, MpBackend
 from sumo_rl_drive.a3c.checkpoint import (
     Progress,
-    all_finite,
     checkpoint_payload,
     restore_shared,
     save_checkpoint,
@@ -43,7 +43,6 @@ from sumo_rl_drive.a3c.checkpoint import (
 from sumo_rl_drive.a3c.episodes import EpisodeRecord
 from sumo_rl_drive.a3c.messages import Message, RolloutDone, WorkerExit
 from sumo_rl_drive.a3c.periodic_eval import EvaluationRunner
-from sumo_rl_drive.a3c.pool import WorkerPool
 from sumo_rl_drive.a3c.run_stats import RunStatistics
 from sumo_rl_drive.a3c.shared_models import SharedModels, build_shared_models
 from sumo_rl_drive.a3c.tensorboard import ScalarStream
@@ -145,6 +144,28 @@ def _env_sizes(env_factory: EnvFactory, seed: int) -> tuple[int, int]:
     return int(obs.shape[0]), int(act.shape[0])
 
 
+def _backend(
+    config: TrainConfig,
+    ctx: Any,
+    spec: WorkerSpec,
+    shared: SharedModels,
+    global_step: int,
+    launches: list[int],
+) -> Backend:
+    """The configured backend, around the session's models and counters."""
+    if config.backend == "ray":
+        from sumo_rl_drive.a3c.ray_backend import RayBackend
+
+        return RayBackend(
+            spec, config.seed, shared, global_step, launches, config.max_worker_restarts,
+            config.workers, config.ray_address,
+        )  # fmt: skip
+    return MpBackend(
+        ctx, spec, config.seed, shared, global_step, launches, config.max_worker_restarts,
+        config.join_timeout_s,
+    )  # fmt: skip
+
+
 class _Session:
     """One call of :func:`train`: the supervision loop, reports and checkpoints."""
 
@@ -158,14 +179,11 @@ class _Session:
         launches: list[int],
     ) -> None:
         self.config = config
-        self.shared = shared
         self.sizes = (obs_size, action_size)
         self.start = start
         self.ckpt_path = config.out_dir / output_files.CHECKPOINT
         self.t0 = time.perf_counter()
         ctx = mp.get_context(config.start_method)
-        self.counter = ctx.Value("q", start.global_step, lock=ctx.Lock())
-        self.stop = ctx.RawValue("b", 0)
         spec = WorkerSpec(
             0,
             0,
@@ -177,17 +195,7 @@ class _Session:
             trainer_pid=os.getpid(),
             source_digest=source_digest(),
         )
-        self.pool = WorkerPool(
-            ctx,
-            spec,
-            config.seed,
-            shared,
-            self.counter,
-            self.stop,
-            launches,
-            config.max_worker_restarts,
-            config.join_timeout_s,
-        )
+        self.pool = _backend(config, ctx, spec, shared, start.global_step, launches)
         self.stream = (
             ScalarStream(config.out_dir, start.global_step) if config.tensorboard else None
         )
@@ -232,7 +240,7 @@ class _Session:
         return self.start.wall_time_s + time.perf_counter() - self.t0
 
     def _global_step(self) -> int:
-        return int(self.counter.get_obj().value)  # lock-free read
+        return self.pool.global_step()
 
     def run(self) -> TrainSummary:
         cfg = self.config
@@ -325,7 +333,7 @@ class _Session:
             self.peak_rss_kb.append(msg.peak_rss_kb)
 
     def _finite(self) -> bool:
-        return all_finite(self.shared.actor) and all_finite(self.shared.critic)
+        return self.pool.finite()
 
     def _check_finite(self, gstep: int) -> None:
         if self._finite():
@@ -336,10 +344,11 @@ class _Session:
             if self._finite():
                 print(f"a3c: transient non-finite read at step {gstep} ignored", file=sys.stderr)
                 return
-        self.stop.value = 1
+        self.pool.request_stop()
+        models = self.pool.models()
         copies = [
             (f"{net}.{name}", torch.isfinite(p.detach().clone()))  # see all_finite
-            for net, model in (("actor", self.shared.actor), ("critic", self.shared.critic))
+            for net, model in (("actor", models.actor), ("critic", models.critic))
             for name, p in model.named_parameters()
         ]
         bad = [f"{n} ({int((~ok).sum())} of {ok.numel()})" for n, ok in copies if not ok.all()]
@@ -362,7 +371,7 @@ class _Session:
         """A checkpoint payload of the shared networks now (None if not finite)."""
         progress = Progress(*self._counts(gstep), self._wall_time())
         return checkpoint_payload(
-            self.shared,
+            self.pool.models(),
             self.config.agent,
             *self.sizes,
             progress,
@@ -376,7 +385,7 @@ class _Session:
             with self._writing(self.ckpt_path):
                 save_checkpoint(
                     self.ckpt_path,
-                    self.shared,
+                    self.pool.models(),
                     self.config.agent,
                     *self.sizes,
                     progress=progress,

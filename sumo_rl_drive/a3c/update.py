@@ -146,6 +146,26 @@ def a3c_update(
         rewards: ``T`` rewards.
         bootstrap: ``V(s_T)``, or 0 if ``s_T`` is terminal.
     """
+    stats = rollout_gradients(obs, actions, rewards, bootstrap, actor, critic, agent)
+    if math.isnan(stats.policy_loss):
+        return stats
+    apply_gradients(actor, shared.actor, shared.actor_opt, None, handoff)  # clipped already
+    apply_gradients(critic, shared.critic, shared.critic_opt, None, handoff)
+    return stats
+
+
+def rollout_gradients(
+    obs: torch.Tensor,
+    actions: torch.Tensor,
+    rewards: Sequence[float],
+    bootstrap: float,
+    actor: Actor,
+    critic: Critic,
+    agent: AgentConfig,
+) -> UpdateStats:
+    """The rollout's losses and their gradients on the local ``actor`` and ``critic``
+    (``.grad``, clipped to ``agent.max_grad_norm``): :func:`a3c_update` without the
+    hand-off. A non-finite update is dumped and its stats' losses are NaN (apply nothing)."""
     returns_np = n_step_returns(rewards, bootstrap, agent.gamma)
     mean, var = actor(obs)
     dist = gaussian(mean, var)
@@ -164,8 +184,6 @@ def a3c_update(
     if not all(math.isfinite(x) for x in (policy_loss.item(), value_loss.item(), *norms)):
         _dump_rollout(obs, actions, rewards, bootstrap, actor, critic)
         return UpdateStats(math.nan, math.nan, math.nan, *norms)
-    apply_gradients(actor, shared.actor, shared.actor_opt, None, handoff)  # clipped above
-    apply_gradients(critic, shared.critic, shared.critic_opt, None, handoff)
     return UpdateStats(
         policy_loss.item(),
         value_loss.item(),

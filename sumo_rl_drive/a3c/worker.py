@@ -16,7 +16,7 @@ import signal
 import sys
 from collections.abc import Callable
 from dataclasses import dataclass
-from typing import Any, Protocol
+from typing import Any, NamedTuple, Protocol
 
 import gymnasium
 import numpy as np
@@ -26,7 +26,7 @@ from sumo_rl_drive.a3c.acting import ActingView
 from sumo_rl_drive.a3c.config import AgentConfig
 from sumo_rl_drive.a3c.episodes import EnvContractError, EpisodeTracker
 from sumo_rl_drive.a3c.messages import RolloutDone, WorkerExit, WorkerFailed
-from sumo_rl_drive.a3c.networks import build_models
+from sumo_rl_drive.a3c.networks import Actor, Critic, build_models
 from sumo_rl_drive.a3c.returns import bootstrap_value
 from sumo_rl_drive.a3c.shared_models import SharedModels
 from sumo_rl_drive.a3c.update import a3c_update, sync_local
@@ -158,78 +158,151 @@ def _check_spaces(env: gymnasium.Env, spec: WorkerSpec) -> tuple[np.ndarray, np.
 def _train_loop(
     spec: WorkerSpec, shared: SharedModels, counter: Counter, stop: Flag, queue: Any
 ) -> None:
-    if spec.source_digest and (mine := source_digest()) != spec.source_digest:
-        raise SourceChangedError(
-            f"the sumo_rl_drive source changed since the trainer started (digest "
-            f"{spec.source_digest}, now {mine}); stop and --resume to train on the new code"
-        )
-    agent = spec.agent
-    torch.manual_seed(spec.seed)
-    noise = np.random.default_rng(spec.seed)  # the action noise, this worker's own stream
-    actor, critic = build_models(spec.obs_size, spec.action_size, agent)
-    act = ActingView(actor)
-    env = spec.env_factory(spec.seed)
-    try:
-        low, high = _check_spaces(env, spec)
-        env.action_space.seed(spec.seed)
-        obs, _ = env.reset(seed=spec.seed)
-        if np.shape(obs) != (spec.obs_size,):
-            raise EnvContractError(
-                f"reset() returned obs of shape {np.shape(obs)}, expected ({spec.obs_size},)"
+    """The multiprocess worker: rollouts until the budget, the stop flag or the trainer's
+    death (the worker is then re-parented)."""
+    # If the trainer dies (kill -9) we are re-parented: stop. Its pid comes from the spec,
+    # since the trainer may already be gone by the time this line runs.
+    trainer_pid = spec.trainer_pid or os.getppid()
+    link = SharedMemoryLink(shared, counter, stop, queue, spec.step_budget)
+    with RolloutLoop(spec, link) as loop:
+        while not stop.value and os.getppid() == trainer_pid and loop.rollout():
+            pass
+
+
+class LearnerLink(Protocol):
+    """How a worker reaches the learner's shared state (:mod:`sumo_rl_drive.a3c.backends`):
+    shared memory in one machine's processes, a parameter server elsewhere."""
+
+    def pull(self, actor: Actor, critic: Critic) -> None:
+        """Copy the current shared weights (and observation statistics) into the local nets."""
+
+    def reserve(self) -> int | None:
+        """The next global step (1-based) for this worker; ``None`` at the budget."""
+
+    def push(self, rollout: Rollout, actor: Actor, critic: Critic, agent: AgentConfig) -> Any:
+        """Apply one rollout's update (its gradients, its observations to the statistics)
+        to the shared state; returns its :class:`UpdateStats`."""
+
+    def send(self, message: Any) -> None:
+        """Report an episode or a rollout to the trainer."""
+
+
+class Rollout(NamedTuple):
+    """What one rollout hands to the learner."""
+
+    obs: torch.Tensor  # (T, obs_size) states s_0 .. s_{T-1}
+    actions: torch.Tensor  # (T, action_size) sampled, unclipped actions
+    rewards: list[float]
+    bootstrap: float  # V(s_T), 0 if terminal
+
+
+class SharedMemoryLink:
+    """:class:`LearnerLink` of the multiprocess backend: the shared-memory networks and
+    optimizers (Hogwild), the locked step counter and the worker's own queue."""
+
+    def __init__(
+        self, shared: SharedModels, counter: Counter, stop: Flag, queue: Any, budget: int
+    ) -> None:
+        self.shared, self.counter, self.stop, self.queue = shared, counter, stop, queue
+        self.budget = budget
+
+    def pull(self, actor: Actor, critic: Critic) -> None:
+        sync_local(actor, self.shared.actor)
+        sync_local(critic, self.shared.critic)
+
+    def reserve(self) -> int | None:
+        return reserve_step(self.counter, self.budget)
+
+    def push(self, rollout: Rollout, actor: Actor, critic: Critic, agent: AgentConfig) -> Any:
+        for net in (self.shared.actor, self.shared.critic):
+            if net.obs_norm is not None:  # for the next rollouts; this one keeps its own
+                net.obs_norm.update(rollout.obs)
+        return a3c_update(*rollout, actor, critic, self.shared, agent)
+
+    def send(self, message: Any) -> None:
+        self.queue.put(message)
+
+
+class RolloutLoop:
+    """A worker's env, local networks and acting path, one rollout per :meth:`rollout`
+    (a context manager: the env is closed on exit)."""
+
+    def __init__(self, spec: WorkerSpec, link: LearnerLink) -> None:
+        if spec.source_digest and (mine := source_digest()) != spec.source_digest:
+            raise SourceChangedError(
+                f"the sumo_rl_drive source changed since the trainer started (digest "
+                f"{spec.source_digest}, now {mine}); stop and --resume to train on the new code"
             )
-        episode = EpisodeTracker()
-        budget_left = True
-        # If the trainer dies (kill -9) we are re-parented: stop. Its pid comes from the spec,
-        # since the trainer may already be gone by the time this line runs.
-        trainer_pid = spec.trainer_pid or os.getppid()
-        while budget_left and not stop.value and os.getppid() == trainer_pid:
-            sync_local(actor, shared.actor)
-            sync_local(critic, shared.critic)
-            act.refresh()
-            obs_list: list[np.ndarray] = []
-            act_list: list[np.ndarray] = []
-            rewards: list[float] = []
-            sim_dt, terminated, ended = 0.0, False, False
-            for _ in range(agent.t_max):
-                gstep = reserve_step(counter, spec.step_budget)
-                if gstep is None:
-                    budget_left = False
-                    break
-                obs_now = np.asarray(obs, dtype=np.float32)
-                mean, var = act(obs_now)
-                z = noise.standard_normal(mean.shape, dtype=np.float32)
-                raw = mean + np.sqrt(var) * z  # the sample; the env gets it clipped
-                obs, reward, terminated, truncated, info = env.step(np.clip(raw, low, high))
-                if not (np.all(np.isfinite(obs)) and math.isfinite(float(reward))):
-                    raise EnvContractError(f"env returned a non-finite obs or reward {reward!r}")
-                obs_list.append(obs_now)
-                act_list.append(raw)
-                rewards.append(float(reward))
-                sim_dt += episode.add(float(reward), info)
-                if terminated or truncated:
-                    queue.put(episode.finish(spec.slot, gstep, info, bool(truncated)))
-                    ended = True
-                    break
-            if rewards:
-                with torch.no_grad():
-                    v_last = float(critic(torch.as_tensor(obs, dtype=torch.float32)))
-                batch = torch.from_numpy(np.stack(obs_list))
-                for net in (shared.actor, shared.critic):
-                    if net.obs_norm is not None:  # for the next rollouts; this one keeps its own
-                        net.obs_norm.update(batch)
-                stats = a3c_update(
-                    batch,
-                    torch.from_numpy(np.stack(act_list)),
-                    rewards,
-                    bootstrap_value(bool(terminated), v_last),
-                    actor,
-                    critic,
-                    shared,
-                    agent,
+        self.spec, self.link, self.agent = spec, link, spec.agent
+        torch.manual_seed(spec.seed)
+        self.noise = np.random.default_rng(spec.seed)  # the action noise, this worker's own
+        self.actor, self.critic = build_models(spec.obs_size, spec.action_size, spec.agent)
+        self.act = ActingView(self.actor)
+        self.env = spec.env_factory(spec.seed)
+        try:
+            self.low, self.high = _check_spaces(self.env, spec)
+            self.env.action_space.seed(spec.seed)
+            obs, _ = self.env.reset(seed=spec.seed)
+            if np.shape(obs) != (spec.obs_size,):
+                raise EnvContractError(
+                    f"reset() returned obs of shape {np.shape(obs)}, expected ({spec.obs_size},)"
                 )
-                queue.put(RolloutDone(spec.slot, len(rewards), sim_dt, stats))
-            if ended:
-                obs, _ = env.reset()
-                episode = EpisodeTracker()
-    finally:
-        env.close()
+        except BaseException:
+            self.env.close()
+            raise
+        self.obs = obs
+        self.episode = EpisodeTracker()
+
+    def __enter__(self) -> RolloutLoop:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.env.close()
+
+    def rollout(self) -> bool:
+        """Pull the weights, act up to ``t_max`` steps (or to the episode's end, or the
+        budget), push the update; False once the step budget is spent."""
+        spec, link, env, agent = self.spec, self.link, self.env, self.agent
+        link.pull(self.actor, self.critic)
+        self.act.refresh()
+        obs = self.obs
+        obs_list: list[np.ndarray] = []
+        act_list: list[np.ndarray] = []
+        rewards: list[float] = []
+        sim_dt, terminated, ended, budget_left = 0.0, False, False, True
+        for _ in range(agent.t_max):
+            gstep = link.reserve()
+            if gstep is None:
+                budget_left = False
+                break
+            obs_now = np.asarray(obs, dtype=np.float32)
+            mean, var = self.act(obs_now)
+            z = self.noise.standard_normal(mean.shape, dtype=np.float32)
+            raw = mean + np.sqrt(var) * z  # the sample; the env gets it clipped
+            obs, reward, terminated, truncated, info = env.step(np.clip(raw, self.low, self.high))
+            if not (np.all(np.isfinite(obs)) and math.isfinite(float(reward))):
+                raise EnvContractError(f"env returned a non-finite obs or reward {reward!r}")
+            obs_list.append(obs_now)
+            act_list.append(raw)
+            rewards.append(float(reward))
+            sim_dt += self.episode.add(float(reward), info)
+            if terminated or truncated:
+                link.send(self.episode.finish(spec.slot, gstep, info, bool(truncated)))
+                ended = True
+                break
+        if rewards:
+            with torch.no_grad():
+                v_last = float(self.critic(torch.as_tensor(obs, dtype=torch.float32)))
+            rollout = Rollout(
+                torch.from_numpy(np.stack(obs_list)),
+                torch.from_numpy(np.stack(act_list)),
+                rewards,
+                bootstrap_value(bool(terminated), v_last),
+            )
+            stats = link.push(rollout, self.actor, self.critic, agent)
+            link.send(RolloutDone(spec.slot, len(rewards), sim_dt, stats))
+        if ended:
+            obs, _ = env.reset()
+            self.episode = EpisodeTracker()
+        self.obs = obs
+        return budget_left

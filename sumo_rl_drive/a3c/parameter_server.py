@@ -1,0 +1,92 @@
+"""The learner's shared state behind a method interface, for workers without shared memory.
+
+The Ray backend (:mod:`sumo_rl_drive.a3c.ray_backend`) runs one :class:`ParameterServer`
+as an actor: it holds the actor and critic, their RMSprop statistics and the observation
+statistics, hands out global step numbers, and applies each rollout's gradients the
+moment they arrive (asynchronous, as A3C: no worker waits for another), returning the
+fresh weights to the worker that sent them. Its update rule is the multiprocess path's
+(:class:`~sumo_rl_drive.a3c.worker.SharedMemoryLink`): the rollout's observations merged
+into the statistics, then the (already clipped) gradients copied onto the networks and
+one SharedRMSprop step each. Nothing here imports Ray.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from typing import Any
+
+import torch
+
+from sumo_rl_drive.a3c.checkpoint import all_finite, load_models_state, models_state
+from sumo_rl_drive.a3c.config import AgentConfig
+from sumo_rl_drive.a3c.shared_models import build_shared_models
+
+Weights = tuple[dict[str, torch.Tensor], dict[str, torch.Tensor]]
+"""The actor's and the critic's ``state_dict`` (parameters and observation statistics)."""
+Grads = Sequence[torch.Tensor | None]
+"""One network's gradients, in ``parameters()`` order (``None``: no gradient)."""
+
+
+class ParameterServer:
+    """The shared networks, optimizers and step counter of a run, behind methods."""
+
+    def __init__(
+        self,
+        agent: AgentConfig,
+        obs_size: int,
+        action_size: int,
+        state: dict[str, Any],
+        global_step: int,
+        budget: int,
+    ) -> None:
+        torch.set_num_threads(1)
+        self.models = build_shared_models(agent, obs_size, action_size, seed=0)
+        load_models_state(self.models, state)
+        self.step, self.budget = global_step, budget
+        self.updates = 0
+
+    def reserve(self, n: int) -> tuple[int, int]:
+        """``(first, count)``: global steps ``first .. first + count - 1`` (1-based) are
+        the caller's, ``count <= n``; ``count == 0`` once the budget is spent."""
+        count = max(0, min(n, self.budget - self.step))
+        first = self.step + 1
+        self.step += count
+        return first, count
+
+    def global_step(self) -> int:
+        """Steps handed out so far."""
+        return self.step
+
+    def weights(self) -> Weights:
+        """Copies of the current actor and critic ``state_dict``."""
+        return (
+            {k: v.detach().clone() for k, v in self.models.actor.state_dict().items()},
+            {k: v.detach().clone() for k, v in self.models.critic.state_dict().items()},
+        )
+
+    def apply(
+        self, actor_grads: Grads | None, critic_grads: Grads | None, obs: torch.Tensor
+    ) -> Weights:
+        """One rollout's update: merge ``obs`` into the observation statistics, then (if
+        given: ``None`` for a skipped, non-finite update) set the gradients and step both
+        optimizers. Returns the new weights."""
+        m = self.models
+        for net in (m.actor, m.critic):
+            if net.obs_norm is not None:
+                net.obs_norm.update(obs)
+        if actor_grads is not None and critic_grads is not None:
+            for net, grads, opt in ((m.actor, actor_grads, m.actor_opt),
+                                    (m.critic, critic_grads, m.critic_opt)):  # fmt: skip
+                for p, g in zip(net.parameters(), grads, strict=True):
+                    p.grad = None if g is None else g.detach().clone()
+                opt.step()
+            self.updates += 1
+        return self.weights()
+
+    def finite(self) -> bool:
+        """Whether every weight is finite."""
+        return all_finite(self.models.actor) and all_finite(self.models.critic)
+
+    def state(self) -> dict[str, Any]:
+        """Copies of the networks' and optimizers' state (for checkpoints and evaluations)."""
+        return models_state(self.models)

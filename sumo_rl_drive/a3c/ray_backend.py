@@ -1,0 +1,314 @@
+"""``train --backend ray``: A3C workers as Ray actors, the shared state in a parameter server.
+
+Each worker is an actor asking Ray for one CPU, with its own env (its own libsumo, one
+per process) and the same rollout loop as the multiprocess backend
+(:class:`~sumo_rl_drive.a3c.worker.RolloutLoop`); it reaches the learner through
+:class:`RayLink`: step numbers in blocks of ``t_max``, one call per rollout that sends the
+clipped gradients and the rollout's observations to the :class:`ParameterServer` actor
+(no CPU of its own) and gets the fresh weights back. The trainer drives each worker in
+chunks of about a second (``run``), collects the episodes and rollouts each chunk
+reports, and writes every file itself, as with the multiprocess backend. A worker whose
+process dies is replaced with a fresh seed; the chunk it was running is lost (its
+episodes are never written, so none is written twice).
+
+Ray is an optional dependency (``pip install -e '.[ray]'``); this module imports it only
+when a backend is built.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import os
+import socket
+import sys
+import time
+from typing import Any
+
+import torch
+
+from sumo_rl_drive.a3c.checkpoint import load_models_state, models_state
+from sumo_rl_drive.a3c.config import AgentConfig
+from sumo_rl_drive.a3c.episodes import EnvContractError
+from sumo_rl_drive.a3c.messages import Message, WorkerExit, WorkerFailed
+from sumo_rl_drive.a3c.networks import Actor, Critic
+from sumo_rl_drive.a3c.parameter_server import ParameterServer, Weights
+from sumo_rl_drive.a3c.shared_models import SharedModels
+from sumo_rl_drive.a3c.update import UpdateStats, rollout_gradients
+from sumo_rl_drive.a3c.worker import (
+    Rollout,
+    RolloutLoop,
+    SourceChangedError,
+    WorkerSpec,
+    derive_seed,
+    peak_rss_kb,
+)
+from sumo_rl_drive.errors import ConfigError, TrainingError
+
+CHUNK_S = 1.0  # a worker's ``run`` call lasts about this long [s]
+
+
+def import_ray() -> Any:
+    """The ``ray`` module, or a one-line :class:`ConfigError` naming the extra."""
+    try:
+        import ray
+    except ImportError:
+        raise ConfigError(
+            "--backend ray: Ray is not installed; install the extra: pip install -e '.[ray]'"
+        ) from None
+    return ray
+
+
+_connected_here = False  # this process started (or joined) the Ray it is connected to
+
+
+def connect(address: str | None, workers: int) -> bool:
+    """Connect this process to Ray once: join ``address``, or start a local Ray with one
+    CPU per worker. Returns whether this call connected (so its caller shuts it down).
+
+    Raises:
+        ConfigError: Ray is not installed, or the cluster cannot be reached (one line).
+    """
+    global _connected_here
+    ray = import_ray()
+    if ray.is_initialized():
+        return False
+    options: dict[str, Any] = {"log_to_driver": False, "logging_level": "ERROR"}
+    try:
+        if address:
+            ray.init(address=address, **options)
+        else:
+            ray.init(num_cpus=workers, include_dashboard=False, **options)
+    except (ConnectionError, RuntimeError, ValueError, TimeoutError) as exc:
+        first = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
+        where = f"--address {address}" if address else "--backend ray"
+        raise ConfigError(f"{where}: cannot start or join Ray ({first})") from None
+    _connected_here = True
+    return True
+
+
+def disconnect() -> None:
+    """Shut down the Ray connection :func:`connect` made (if any)."""
+    global _connected_here
+    if _connected_here:
+        import_ray().shutdown()
+        _connected_here = False
+
+
+class RayLink:
+    """:class:`~sumo_rl_drive.a3c.worker.LearnerLink` to a parameter-server actor."""
+
+    def __init__(self, server: Any, block: int) -> None:
+        self.server, self.block = server, block
+        self.steps: list[int] = []  # reserved, not yet used global steps
+        self.fresh: Weights | None = None  # the weights the last update returned
+        self.outbox: list[Message] = []
+        self.budget_left = True
+
+    def pull(self, actor: Actor, critic: Critic) -> None:
+        ray = import_ray()
+        weights = self.fresh if self.fresh is not None else ray.get(self.server.weights.remote())
+        self.fresh = None
+        with torch.no_grad():  # in place: the acting path holds views of these tensors
+            actor.load_state_dict(weights[0])
+            critic.load_state_dict(weights[1])
+
+    def reserve(self) -> int | None:
+        if not self.steps and self.budget_left:
+            first, count = import_ray().get(self.server.reserve.remote(self.block))
+            self.steps = list(range(first + count - 1, first - 1, -1))  # popped in order
+            self.budget_left = count > 0
+        return self.steps.pop() if self.steps else None
+
+    def push(self, rollout: Rollout, actor: Actor, critic: Critic, agent: AgentConfig) -> Any:
+        stats: UpdateStats = rollout_gradients(*rollout, actor, critic, agent)
+        grads = None
+        if stats.policy_loss == stats.policy_loss:  # not NaN: apply it
+            grads = tuple(
+                [None if p.grad is None else p.grad.detach().clone() for p in net.parameters()]
+                for net in (actor, critic)
+            )
+        a, c = grads if grads is not None else (None, None)
+        self.fresh = import_ray().get(self.server.apply.remote(a, c, rollout.obs))
+        return stats
+
+    def send(self, message: Any) -> None:
+        self.outbox.append(message)
+
+
+class WorkerActor:
+    """A Ray actor around one :class:`RolloutLoop` (wrapped by ``ray.remote`` at run time)."""
+
+    def __init__(self, spec: WorkerSpec, server: Any) -> None:
+        torch.set_num_threads(1)
+        self.spec = spec
+        self.link = RayLink(server, spec.agent.t_max)
+        self.loop = RolloutLoop(spec, self.link)
+
+    def where(self) -> tuple[str, int]:
+        """(node, pid): the Ray node id (the host name outside a cluster) and the process."""
+        ray = import_ray()
+        node = ray.get_runtime_context().get_node_id() if ray.is_initialized() else ""
+        return node or socket.gethostname(), os.getpid()
+
+    def run(self, seconds: float) -> tuple[list[Message], bool]:
+        """Rollouts for about ``seconds``; the messages since the last call and whether
+        the budget has steps left (if not, the loop is closed and a :class:`WorkerExit`
+        is the last message)."""
+        deadline = time.monotonic() + seconds
+        try:
+            going = True
+            while going and time.monotonic() < deadline:
+                going = self.loop.rollout()
+        except Exception as exc:
+            error = f"{type(exc).__name__}: {exc}".splitlines()[0]
+            fatal = isinstance(exc, SourceChangedError | EnvContractError)
+            self.link.outbox.append(WorkerFailed(self.spec.slot, error, fatal))
+            self.loop.env.close()
+            out, self.link.outbox = self.link.outbox, []
+            return out, False
+        if not going:
+            self.loop.env.close()
+            self.link.outbox.append(WorkerExit(self.spec.slot, peak_rss_kb()))
+        out, self.link.outbox = self.link.outbox, []
+        return out, going
+
+
+class RayBackend:
+    """The trainer's handle on a Ray run: the parameter server and the worker actors.
+
+    The same interface as :class:`~sumo_rl_drive.a3c.backend.MpBackend`: the trainer
+    polls it for messages, reads the global step, and takes the models for checkpoints.
+    """
+
+    def __init__(
+        self,
+        spec: WorkerSpec,
+        run_seed: int,
+        shared: SharedModels,
+        global_step: int,
+        launches: list[int],
+        max_restarts: int,
+        workers: int,
+        address: str | None,
+    ) -> None:
+        ray = import_ray()
+        self.ray = ray
+        connect(address, workers)
+        self._spec, self._run_seed, self._shared = spec, run_seed, shared
+        self.launches, self.restarts, self._max_restarts = launches, 0, max_restarts
+        server_cls = ray.remote(num_cpus=0)(ParameterServer)
+        self.server = server_cls.remote(
+            spec.agent, spec.obs_size, spec.action_size, models_state(shared), global_step,
+            spec.step_budget,
+        )  # fmt: skip
+        self._actor_cls = ray.remote(num_cpus=1, max_restarts=0)(WorkerActor)
+        self._actors: dict[int, Any] = {}
+        self._calls: dict[Any, int] = {}  # pending run() call -> slot
+        self._where: dict[int, tuple[str, int]] = {}
+        self._stopping = False
+
+    # -------------------------------------------------------------- workers
+    def start(self, slot: int) -> None:
+        seed = derive_seed(self._run_seed, slot, self.launches[slot])
+        self.launches[slot] += 1
+        spec = dataclasses.replace(self._spec, slot=slot, seed=seed)
+        actor = self._actor_cls.remote(spec, self.server)
+        self._actors[slot] = actor
+        self._where[slot] = ("", 0)
+        self._calls[actor.run.remote(CHUNK_S)] = slot
+        try:  # after the actor's __init__ (its env built): a second or two
+            self._where[slot] = self.ray.get(actor.where.remote(), timeout=120)
+        except Exception:  # noqa: BLE001 - reported when its run() call fails
+            pass
+
+    def start_all(self, workers: int) -> None:
+        for slot in range(workers):
+            self.start(slot)
+
+    def pids(self) -> dict[int, int]:
+        return {slot: self._where[slot][1] for slot in self._actors}
+
+    def nodes(self) -> dict[int, str]:
+        """``slot -> node`` of the live workers."""
+        return {slot: self._where[slot][0] for slot in self._actors}
+
+    def all_done(self) -> bool:
+        return not self._calls
+
+    def poll(self) -> list[Message]:
+        ray = self.ray
+        if not self._calls:
+            return []
+        ready, _ = ray.wait(list(self._calls), num_returns=len(self._calls), timeout=0)
+        out: list[Message] = []
+        for ref in ready:
+            slot = self._calls.pop(ref)
+            try:
+                messages, going = ray.get(ref)
+            except ray.exceptions.RayError as exc:  # the actor's process died
+                self._replace(slot, f"{type(exc).__name__}")
+                continue
+            out += messages
+            failed = next((m for m in messages if isinstance(m, WorkerFailed)), None)
+            if failed is not None:
+                self._drop(slot)
+                if failed.fatal:
+                    raise TrainingError(f"worker {slot}: {failed.error}")
+                self._replace(slot, failed.error, already_dropped=True)
+            elif going and not self._stopping:
+                self._calls[self._actors[slot].run.remote(CHUNK_S)] = slot
+            else:
+                self._drop(slot)
+        return out
+
+    def _drop(self, slot: int) -> None:
+        actor = self._actors.pop(slot, None)
+        if actor is not None:
+            self.ray.kill(actor)
+
+    def _replace(self, slot: int, why: str, already_dropped: bool = False) -> None:
+        _log(f"worker {slot} (pid {self._where.get(slot, ('', 0))[1]}) died: {why}")
+        if not already_dropped:
+            self._drop(slot)
+        if self._stopping or self.global_step() >= self._spec.step_budget:
+            return
+        if self.restarts >= self._max_restarts:
+            raise TrainingError(
+                f"workers died {self.restarts + 1} times; giving up (last: worker {slot}, {why})"
+            )
+        self.restarts += 1
+        self.start(slot)
+        _log(f"worker {slot} replaced (pid {self._where[slot][1]})")
+
+    def enforce_join_timeout(self, now: float) -> None:
+        """Nothing to enforce: a chunk ends within about a second."""
+
+    def request_stop(self) -> None:
+        self._stopping = True
+
+    def shutdown(self, timeout_s: float) -> None:
+        self._stopping = True
+        deadline = time.monotonic() + timeout_s
+        while self._calls and time.monotonic() < deadline:
+            self.poll()
+            time.sleep(0.02)
+        for slot in list(self._actors):
+            self._drop(slot)
+        self._calls.clear()
+        disconnect()
+
+    # -------------------------------------------------------------- learner state
+    def global_step(self) -> int:
+        return int(self.ray.get(self.server.global_step.remote()))
+
+    def finite(self) -> bool:
+        return bool(self.ray.get(self.server.finite.remote()))
+
+    def models(self) -> SharedModels:
+        """The trainer's copy of the models, refreshed from the parameter server."""
+        load_models_state(self._shared, self.ray.get(self.server.state.remote()))
+        return self._shared
+
+
+def _log(message: str) -> None:
+    print(f"a3c: {message}", file=sys.stderr, flush=True)

@@ -1,0 +1,88 @@
+"""``train --backend ray`` on a local Ray: the same run folder as the mp backend, resume
+across backends, a killed worker actor replaced. Marked ``ray``; skipped without the
+extra (``pip install -e '.[ray]'``)."""
+
+from __future__ import annotations
+
+import csv
+import os
+import signal
+import time
+from pathlib import Path
+
+import pytest
+from helpers import make_toy_env
+
+from sumo_rl_drive.a3c.checkpoint import load_policy
+from sumo_rl_drive.a3c.config import AgentConfig
+from sumo_rl_drive.a3c.episodes import EPISODE_COLUMNS
+from sumo_rl_drive.a3c.run_stats import PROGRESS_COLUMNS
+from sumo_rl_drive.a3c.trainer import TrainConfig, TrainerStatus, train
+from sumo_rl_drive.cli import main
+
+ray = pytest.importorskip("ray", reason="the Ray extra is not installed (pip install -e '.[ray]')")
+pytestmark = [pytest.mark.ray, pytest.mark.slow]
+
+AGENT = AgentConfig(hidden_sizes=(32, 32), t_max=20, report_every=500, checkpoint_every=1000)
+
+
+def _rows(path: Path) -> tuple[list[str], list[dict[str, str]]]:
+    with open(path, newline="") as f:
+        reader = csv.DictReader(f)
+        rows = list(reader)
+        return list(reader.fieldnames or []), rows
+
+
+def _config(out: Path, steps: int, **kw: object) -> TrainConfig:
+    return TrainConfig(env_factory=make_toy_env, agent=AGENT, out_dir=out, steps=steps,
+                       workers=2, seed=3, backend="ray", **kw)  # type: ignore[arg-type]  # fmt: skip
+
+
+def test_a_ray_run_writes_the_mp_run_folder_and_resumes_on_mp(tmp_path: Path) -> None:
+    summary = train(_config(tmp_path, 2000))
+    assert summary.global_step == 2000
+    header, episodes = _rows(tmp_path / "episodes.csv")
+    assert header == list(EPISODE_COLUMNS)
+    assert [int(r["episode"]) for r in episodes] == list(range(1, len(episodes) + 1))
+    assert {r["worker"] for r in episodes} == {"0", "1"}
+    header, progress = _rows(tmp_path / "progress.csv")
+    assert header == list(PROGRESS_COLUMNS) and int(progress[-1]["global_step"]) == 2000
+    _, ckpt = load_policy(tmp_path / "checkpoint.pt")
+    assert ckpt.progress.global_step == 2000 and ckpt.progress.episodes == len(episodes)
+    # the same folder goes on with the mp backend
+    import dataclasses
+
+    mp_config = dataclasses.replace(_config(tmp_path, 3000, resume=True), backend="mp")
+    assert train(mp_config).global_step == 3000
+    _, more = _rows(tmp_path / "episodes.csv")
+    assert [int(r["episode"]) for r in more] == list(range(1, len(more) + 1))
+    assert len(more) > len(episodes)
+
+
+def test_a_killed_worker_actor_is_replaced(tmp_path: Path) -> None:
+    killed: list[int] = []
+
+    def monitor(status: TrainerStatus) -> None:
+        if not killed and status.global_step > 500 and len(status.worker_pids) == 2:
+            pid = status.worker_pids[1]
+            killed.append(pid)
+            os.kill(pid, signal.SIGKILL)
+
+    summary = train(_config(tmp_path, 3000, monitor=monitor))
+    assert killed and summary.worker_restarts >= 1
+    assert summary.global_step == 3000
+    _, episodes = _rows(tmp_path / "episodes.csv")
+    assert [int(r["episode"]) for r in episodes] == list(range(1, len(episodes) + 1))
+
+
+def test_backend_ray_without_a_reachable_cluster_is_one_line(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    t0 = time.monotonic()
+    code = main(["train", "--backend", "ray", "--address", "127.0.0.1:1", "--workers", "1",
+                 "--steps", "10", "--out", str(tmp_path / "run")])  # fmt: skip
+    err = capsys.readouterr().err.strip().splitlines()
+    assert code == 2 and len(err) == 1, err
+    assert "--address 127.0.0.1:1" in err[0]
+    assert not (tmp_path / "run").exists()
+    assert time.monotonic() - t0 < 120

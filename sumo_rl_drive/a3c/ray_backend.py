@@ -76,7 +76,9 @@ def connect(address: str | None, workers: int) -> bool:
     try:
         if address:
             ray.init(address=address, **options)
-        else:
+        else:  # a local Ray's workers inherit this environment: let them import what
+            # this process imports (an env factory's module, say)
+            os.environ["PYTHONPATH"] = os.pathsep.join(p for p in sys.path if p)
             ray.init(num_cpus=workers, include_dashboard=False, **options)
     except (ConnectionError, RuntimeError, ValueError, TimeoutError) as exc:
         first = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
@@ -150,10 +152,10 @@ class WorkerActor:
         node = ray.get_runtime_context().get_node_id() if ray.is_initialized() else ""
         return node or socket.gethostname(), os.getpid()
 
-    def run(self, seconds: float) -> tuple[list[Message], bool]:
-        """Rollouts for about ``seconds``; the messages since the last call and whether
+    def run(self, seconds: float) -> tuple[list[Message], bool, tuple[str, int]]:
+        """Rollouts for about ``seconds``; the messages since the last call, whether
         the budget has steps left (if not, the loop is closed and a :class:`WorkerExit`
-        is the last message)."""
+        is the last message), and :meth:`where` it runs."""
         deadline = time.monotonic() + seconds
         try:
             going = True
@@ -165,12 +167,12 @@ class WorkerActor:
             self.link.outbox.append(WorkerFailed(self.spec.slot, error, fatal))
             self.loop.env.close()
             out, self.link.outbox = self.link.outbox, []
-            return out, False
+            return out, False, self.where()
         if not going:
             self.loop.env.close()
             self.link.outbox.append(WorkerExit(self.spec.slot, peak_rss_kb()))
         out, self.link.outbox = self.link.outbox, []
-        return out, going
+        return out, going, self.where()
 
 
 class RayBackend:
@@ -215,18 +217,14 @@ class RayBackend:
         actor = self._actor_cls.remote(spec, self.server)
         self._actors[slot] = actor
         self._where[slot] = ("", 0)
-        self._calls[actor.run.remote(CHUNK_S)] = slot
-        try:  # after the actor's __init__ (its env built): a second or two
-            self._where[slot] = self.ray.get(actor.where.remote(), timeout=120)
-        except Exception:  # noqa: BLE001 - reported when its run() call fails
-            pass
+        self._calls[actor.run.remote(CHUNK_S)] = slot  # says where it runs when it returns
 
     def start_all(self, workers: int) -> None:
         for slot in range(workers):
             self.start(slot)
 
     def pids(self) -> dict[int, int]:
-        return {slot: self._where[slot][1] for slot in self._actors}
+        return {slot: self._where[slot][1] for slot in self._actors if self._where[slot][1]}
 
     def nodes(self) -> dict[int, str]:
         """``slot -> node`` of the live workers."""
@@ -244,9 +242,9 @@ class RayBackend:
         for ref in ready:
             slot = self._calls.pop(ref)
             try:
-                messages, going = ray.get(ref)
-            except ray.exceptions.RayError as exc:  # the actor's process died
-                self._replace(slot, f"{type(exc).__name__}")
+                messages, going, self._where[slot] = ray.get(ref)
+            except ray.exceptions.RayError as exc:  # the actor died, or never started
+                self._replace(slot, _first_line(exc))
                 continue
             out += messages
             failed = next((m for m in messages if isinstance(m, WorkerFailed)), None)
@@ -308,6 +306,12 @@ class RayBackend:
         """The trainer's copy of the models, refreshed from the parameter server."""
         load_models_state(self._shared, self.ray.get(self.server.state.remote()))
         return self._shared
+
+
+def _first_line(exc: BaseException) -> str:
+    """The exception's type and the last line of its message (Ray's are tracebacks)."""
+    lines = [ln for ln in str(exc).strip().splitlines() if ln.strip()]
+    return f"{type(exc).__name__}: {lines[-1].strip()}" if lines else type(exc).__name__
 
 
 def _log(message: str) -> None:

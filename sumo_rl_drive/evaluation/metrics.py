@@ -11,7 +11,7 @@ Inputs are two tables (pandas DataFrames) recorded every step:
 
 Safety margins (to the leader: the nearest car ahead in the ego's lane): the time
 headway is the bumper gap over the ego's speed, the time-to-collision the gap over the
-closing speed (only while closing). Held up: a car behind the ego in the ego's lane
+closing speed (only while closing by at least 0.1 m/s). Held up: a car behind the ego in the ego's lane
 (within the 200 m the bridge reports) that drives under its cruising speed.
 """
 
@@ -45,6 +45,9 @@ METRIC_COLUMNS = [
 CENTRE_BAND_P = 0.1
 #: A car counts as passed when it goes from ahead to behind within this range [m].
 PASS_RANGE_M = 50.0
+#: The ego closes on its leader when faster by at least this [m/s] (0.36 km/h): slower
+#: closing gives times-to-collision of hours, rounding noise of equal speeds.
+CLOSING_MIN_MS = 0.1
 #: A car behind the ego is held up below its cruising speed minus this [m/s] (1 km/h).
 HELD_UP_MARGIN_MS = 1.0 / KMH_PER_MS
 
@@ -107,8 +110,9 @@ def safety_margins(
         if moving.any():
             out["min_headway_s"] = float((gap[moving] / v[moving]).min())
         closing = v - leaders["speed"]
-        if (closing > 0).any():
-            out["min_ttc_s"] = float((gap[closing > 0] / closing[closing > 0]).min())
+        fast = closing >= CLOSING_MIN_MS
+        if fast.any():
+            out["min_ttc_s"] = float((gap[fast] / closing[fast]).min())
     behind = c[delta < 0]
     held = behind["speed"] < behind["desired"] - HELD_UP_MARGIN_MS
     out["held_up_veh_s"] = round(float(held.sum()) * dt, 6)

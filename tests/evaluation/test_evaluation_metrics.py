@@ -292,6 +292,12 @@ def test_ttc_is_nan_when_never_closing_and_cars_in_other_lanes_do_not_count() ->
     assert math.isnan(m["min_ttc_s"])
 
 
+def test_closing_slower_than_a_tenth_of_a_metre_per_second_is_not_closing() -> None:
+    ego = make_ego(2)
+    crawl = car_track("crawl", ego, [30.0, 30.0], lane=0, speed=V_EGO - 1e-9)
+    assert math.isnan(episode_metrics(ego, crawl, DT, RING)["min_ttc_s"])
+
+
 def test_no_leader_gives_nan_margins() -> None:
     ego = make_ego(3)
     behind = car_track("behind", ego, [-30.0, -30.0, -30.0], lane=0)

@@ -18,6 +18,7 @@ CHECKPOINT = "checkpoint.pt"  # weights, optimizer statistics, counters (a3c/che
 EPISODES = "episodes.csv"  # one row per finished episode
 PROGRESS = "progress.csv"  # one row per report window
 LEARNER = "learner.csv"  # one row per report window: losses, entropy, values, grad norms
+WORKERS = "workers.csv"  # one row per worker launch: node, pid, wall times, how it ended
 EVALUATIONS = "evaluations.csv"  # `train --eval-every`: one row per evaluation and scenario
 TENSORBOARD = "tensorboard"  # `train --tensorboard`: the event stream (a folder)
 BEST = "best.pt"  # the snapshot of the best evaluation so far (a3c/periodic_eval.py)
@@ -26,7 +27,9 @@ RETURN_PNG = "return.png"  # `report DIR`: episode return over the global step
 COLLISIONS_PNG = "collisions.png"  # `report DIR`: collisions per 1000 s simulated
 LEARNER_PNG = "learner.png"  # `report DIR`: the learner's curves from learner.csv
 
-RUN_OUTPUTS = (CHECKPOINT, EPISODES, PROGRESS, LEARNER, EVALUATIONS, BEST, TENSORBOARD)
+RUN_OUTPUTS = (
+    CHECKPOINT, EPISODES, PROGRESS, LEARNER, WORKERS, EVALUATIONS, BEST, TENSORBOARD,
+)  # fmt: skip
 """What marks a folder as holding a run: a fresh run refuses it (``--resume`` continues it)."""
 
 # an evaluation folder (``evaluate --out DIR``)

@@ -33,5 +33,23 @@ class WorkerFailed(NamedTuple):
     fatal: bool
 
 
-Message = RolloutDone | EpisodeRecord | WorkerExit | WorkerFailed
-"""A finished rollout, a finished episode, a normal exit, or a failure."""
+class WorkerStarted(NamedTuple):
+    """A backend launched worker ``slot``'s ``launch``-th process (for ``workers.csv``)."""
+
+    slot: int
+    launch: int
+    node: str  # host name, or Ray node id
+    pid: int
+
+
+class WorkerEnded(NamedTuple):
+    """That launch ended: ``ok``, ``signal N``, ``exit N`` or its error."""
+
+    slot: int
+    launch: int
+    exit: str
+
+
+Message = RolloutDone | EpisodeRecord | WorkerExit | WorkerFailed | WorkerStarted | WorkerEnded
+"""A finished rollout, a finished episode, a normal exit, a failure, or a launch's start
+or end (the backend's own record)."""

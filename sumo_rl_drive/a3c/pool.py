@@ -3,15 +3,18 @@
 from __future__ import annotations
 
 import dataclasses
+import socket
 import sys
 import time
 from queue import Empty
 from typing import Any
 
-from sumo_rl_drive.a3c.messages import Message, WorkerFailed
+from sumo_rl_drive.a3c.messages import Message, WorkerEnded, WorkerFailed, WorkerStarted
 from sumo_rl_drive.a3c.shared_models import SharedModels
 from sumo_rl_drive.a3c.worker import Counter, Flag, WorkerSpec, derive_seed, worker_main
 from sumo_rl_drive.errors import TrainingError
+
+_HOST = socket.gethostname()
 
 
 class WorkerPool:
@@ -50,6 +53,8 @@ class WorkerPool:
         self._errors: dict[int, WorkerFailed] = {}
         self._budget_reached_at: float | None = None
         self._terminated: set[int] = set()  # pids sent SIGTERM after the join timeout
+        self._launch_of: dict[int, int] = {}  # slot -> launch number of its live process
+        self._events: list[Message] = []  # WorkerStarted / WorkerEnded not yet polled
 
     def start(self, slot: int) -> None:
         """Launch a process for ``slot`` (seed from run seed, slot and launch count)."""
@@ -65,6 +70,8 @@ class WorkerPool:
         )
         proc.start()
         self._procs[slot], self._queues[slot] = proc, queue
+        self._launch_of[slot] = self.launches[slot] - 1
+        self._events.append(WorkerStarted(slot, self._launch_of[slot], _HOST, proc.pid))
 
     def start_all(self, workers: int) -> None:
         for slot in range(workers):
@@ -79,7 +86,8 @@ class WorkerPool:
 
     def poll(self) -> list[Message]:
         """Collect every queued message, then reap (and replace) dead workers."""
-        messages = [m for slot in list(self._queues) for m in self._drain(slot)]
+        messages, self._events = self._events, []
+        messages += [m for slot in list(self._queues) for m in self._drain(slot)]
         for slot, proc in list(self._procs.items()):
             if proc.exitcode is not None:
                 messages += self._drain(slot, wait_s=0.2)  # its last messages, then close
@@ -106,10 +114,14 @@ class WorkerPool:
         proc.close()
         self._queues.pop(slot).close()
         del self._procs[slot]
-        if code == 0 or pid in self._terminated:
-            return  # finished, or a straggler we terminated after the budget
         err = self._errors.pop(slot, None)
+        launch = self._launch_of.pop(slot)
+        if code == 0 or pid in self._terminated:  # finished, or terminated after the budget
+            self._events.append(WorkerEnded(slot, launch, "ok" if code == 0 else "stopped"))
+            return
         why = err.error if err else (f"killed by signal {-code}" if code < 0 else f"exit {code}")
+        short = err.error if err else (f"signal {-code}" if code < 0 else f"exit {code}")
+        self._events.append(WorkerEnded(slot, launch, short))
         _log(f"worker {slot} (pid {pid}) died: {why}")
         self._unstick_counter()
         if err is not None and err.fatal:

@@ -29,7 +29,13 @@ import torch
 from sumo_rl_drive.a3c.checkpoint import load_models_state, models_state
 from sumo_rl_drive.a3c.config import AgentConfig
 from sumo_rl_drive.a3c.episodes import EnvContractError
-from sumo_rl_drive.a3c.messages import Message, WorkerExit, WorkerFailed
+from sumo_rl_drive.a3c.messages import (
+    Message,
+    WorkerEnded,
+    WorkerExit,
+    WorkerFailed,
+    WorkerStarted,
+)
 from sumo_rl_drive.a3c.networks import Actor, Critic
 from sumo_rl_drive.a3c.parameter_server import ParameterServer, Weights
 from sumo_rl_drive.a3c.shared_models import SharedModels
@@ -208,6 +214,8 @@ class RayBackend:
         self._calls: dict[Any, int] = {}  # pending run() call -> slot
         self._where: dict[int, tuple[str, int]] = {}
         self._stopping = False
+        self._launch_of: dict[int, int] = {}  # slot -> launch number of its live actor
+        self._events: list[Message] = []  # WorkerStarted / WorkerEnded not yet polled
 
     # -------------------------------------------------------------- workers
     def start(self, slot: int) -> None:
@@ -217,6 +225,7 @@ class RayBackend:
         actor = self._actor_cls.remote(spec, self.server)
         self._actors[slot] = actor
         self._where[slot] = ("", 0)
+        self._launch_of[slot] = self.launches[slot] - 1
         self._calls[actor.run.remote(CHUNK_S)] = slot  # says where it runs when it returns
 
     def start_all(self, workers: int) -> None:
@@ -235,39 +244,44 @@ class RayBackend:
 
     def poll(self) -> list[Message]:
         ray = self.ray
+        out, self._events = self._events, []
         if not self._calls:
-            return []
+            return out
         ready, _ = ray.wait(list(self._calls), num_returns=len(self._calls), timeout=0)
-        out: list[Message] = []
         for ref in ready:
             slot = self._calls.pop(ref)
             try:
-                messages, going, self._where[slot] = ray.get(ref)
+                messages, going, where = ray.get(ref)
             except ray.exceptions.RayError as exc:  # the actor died, or never started
                 self._replace(slot, _first_line(exc))
                 continue
+            if self._where[slot][1] == 0:  # its first chunk: now we know where it runs
+                out.append(WorkerStarted(slot, self._launch_of[slot], *where))
+            self._where[slot] = where
             out += messages
             failed = next((m for m in messages if isinstance(m, WorkerFailed)), None)
             if failed is not None:
-                self._drop(slot)
+                self._drop(slot, failed.error)
                 if failed.fatal:
                     raise TrainingError(f"worker {slot}: {failed.error}")
                 self._replace(slot, failed.error, already_dropped=True)
             elif going and not self._stopping:
                 self._calls[self._actors[slot].run.remote(CHUNK_S)] = slot
             else:
-                self._drop(slot)
+                self._drop(slot, "stopped" if going else "ok")
         return out
 
-    def _drop(self, slot: int) -> None:
+    def _drop(self, slot: int, exit_: str) -> None:
         actor = self._actors.pop(slot, None)
         if actor is not None:
             self.ray.kill(actor)
+            if self._where[slot][1]:  # it had started: its workers.csv row
+                self._events.append(WorkerEnded(slot, self._launch_of[slot], exit_))
 
     def _replace(self, slot: int, why: str, already_dropped: bool = False) -> None:
         _log(f"worker {slot} (pid {self._where.get(slot, ('', 0))[1]}) died: {why}")
         if not already_dropped:
-            self._drop(slot)
+            self._drop(slot, why)
         if self._stopping or self.global_step() >= self._spec.step_budget:
             return
         if self.restarts >= self._max_restarts:
@@ -291,7 +305,7 @@ class RayBackend:
             self.poll()
             time.sleep(0.02)
         for slot in list(self._actors):
-            self._drop(slot)
+            self._drop(slot, "stopped")
         self._calls.clear()
         disconnect()
 

@@ -41,13 +41,20 @@ from sumo_rl_drive.a3c.checkpoint import (
     save_checkpoint,
 )
 from sumo_rl_drive.a3c.episodes import EpisodeRecord
-from sumo_rl_drive.a3c.messages import Message, RolloutDone, WorkerExit
+from sumo_rl_drive.a3c.messages import (
+    Message,
+    RolloutDone,
+    WorkerEnded,
+    WorkerExit,
+    WorkerStarted,
+)
 from sumo_rl_drive.a3c.periodic_eval import EvaluationRunner
 from sumo_rl_drive.a3c.run_stats import RunStatistics
 from sumo_rl_drive.a3c.shared_models import SharedModels, build_shared_models
 from sumo_rl_drive.a3c.tensorboard import ScalarStream
 from sumo_rl_drive.a3c.train_config import TrainConfig, TrainerStatus, TrainSummary
 from sumo_rl_drive.a3c.worker import EnvFactory, WorkerSpec
+from sumo_rl_drive.a3c.worker_log import WorkerLog
 from sumo_rl_drive.errors import ConfigError, TrainingError
 from sumo_rl_drive.provenance import source_digest
 
@@ -209,6 +216,7 @@ class _Session:
             wall_clock=self._wall_time,
             stream=self.stream,
         )
+        self.workers_log = WorkerLog(config.out_dir, self._wall_time)
         self.evals = (
             EvaluationRunner(
                 config.evaluation,
@@ -281,6 +289,10 @@ class _Session:
             raise
         finally:
             self.pool.shutdown(timeout_s=cfg.join_timeout_s)
+            for msg in self.pool.poll():  # the launches the shutdown ended
+                if isinstance(msg, WorkerEnded):
+                    self.workers_log.ended(msg)
+            self.workers_log.close()
             self.stats.close()
             if self.evals is not None:
                 self.evals.close()
@@ -331,6 +343,12 @@ class _Session:
             self.stats.add_rollout(msg.steps, msg.sim_time_s, msg.update)
         elif isinstance(msg, WorkerExit) and msg.peak_rss_kb >= 0:
             self.peak_rss_kb.append(msg.peak_rss_kb)
+        elif isinstance(msg, WorkerStarted | WorkerEnded):
+            with self._writing(self.config.out_dir / output_files.WORKERS):
+                if isinstance(msg, WorkerStarted):
+                    self.workers_log.started(msg)
+                else:
+                    self.workers_log.ended(msg)
 
     def _finite(self) -> bool:
         return self.pool.finite()

@@ -11,8 +11,8 @@ Inputs are two tables (pandas DataFrames) recorded every step:
 
 Safety margins (to the leader: the nearest car ahead in the ego's lane): the time
 headway is the bumper gap over the ego's speed, the time-to-collision the gap over the
-closing speed (only while closing by at least 0.1 m/s). Held up: a car behind the ego in the ego's lane
-(within the 200 m the bridge reports) that drives under its cruising speed.
+closing speed (only while closing by at least 0.1 m/s). Held up: a car behind the ego in
+the ego's lane (within the 200 m the bridge reports) that drives under its cruising speed.
 """
 
 from __future__ import annotations

@@ -288,3 +288,25 @@ def test_bench_reports_throughput_and_memory() -> None:
     assert figures["bare_env_steps_per_s"] > figures["a3c_1_worker_steps_per_s"]
     assert len(figures["peak_rss_mb_1_worker"]) == 1
     assert len(figures["peak_rss_mb_2_workers"]) == 2
+
+
+def test_workers_csv_has_a_row_per_launch(tmp_path: Path) -> None:
+    killed: list[int] = []
+
+    def monitor(status: TrainerStatus) -> None:
+        if not killed and status.global_step > 800 and len(status.worker_pids) == 2:
+            killed.append(status.worker_pids[0])
+            os.kill(status.worker_pids[0], signal.SIGKILL)
+
+    train(TrainConfig(env_factory=make_toy_env, agent=AGENT, out_dir=tmp_path, steps=3000,
+                      workers=2, seed=5, monitor=monitor))  # fmt: skip
+    header, rows = _csv(tmp_path / "workers.csv")
+    assert header == ["worker", "launch", "node", "pid", "start_wall_s", "end_wall_s", "exit"]
+    assert [(r["worker"], r["launch"]) for r in sorted(rows, key=lambda r: (r["worker"], r["launch"]))] == [
+        ("0", "0"), ("0", "1"), ("1", "0")]  # fmt: skip
+    by_launch = {(r["worker"], r["launch"]): r for r in rows}
+    assert by_launch[("0", "0")]["exit"] == "signal 9"
+    assert int(by_launch[("0", "0")]["pid"]) == killed[0]
+    assert by_launch[("0", "1")]["exit"] == "ok" and by_launch[("1", "0")]["exit"] == "ok"
+    for r in rows:
+        assert r["node"] and 0 <= float(r["start_wall_s"]) <= float(r["end_wall_s"])

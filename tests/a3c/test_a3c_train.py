@@ -302,8 +302,8 @@ def test_workers_csv_has_a_row_per_launch(tmp_path: Path) -> None:
                       workers=2, seed=5, monitor=monitor))  # fmt: skip
     header, rows = _csv(tmp_path / "workers.csv")
     assert header == ["worker", "launch", "node", "pid", "start_wall_s", "end_wall_s", "exit"]
-    assert [(r["worker"], r["launch"]) for r in sorted(rows, key=lambda r: (r["worker"], r["launch"]))] == [
-        ("0", "0"), ("0", "1"), ("1", "0")]  # fmt: skip
+    launches = sorted((r["worker"], r["launch"]) for r in rows)
+    assert launches == [("0", "0"), ("0", "1"), ("1", "0")]
     by_launch = {(r["worker"], r["launch"]): r for r in rows}
     assert by_launch[("0", "0")]["exit"] == "signal 9"
     assert int(by_launch[("0", "0")]["pid"]) == killed[0]

@@ -12,7 +12,7 @@ from __future__ import annotations
 import json
 import time
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -21,6 +21,9 @@ from sumo_rl_drive.env.highway import HighwayCruiseEnv
 from sumo_rl_drive.errors import ConfigError
 from sumo_rl_drive.scenario import load_scenario
 from sumo_rl_drive.seeds import check_seed
+
+if TYPE_CHECKING:
+    from sumo_rl_drive.a3c.backend import BackendName
 
 
 def measure_env(scenario_file: str | Path, steps: int, seed: int) -> dict[str, Any]:
@@ -110,9 +113,14 @@ def bench_env(scenario_file: str | Path, steps: int, seed: int) -> int:
 
 
 def bench_learner_cli(
-    scenario_file: str | Path, agent_file: str | Path, steps: int, seed: int
+    scenario_file: str | Path,
+    agent_file: str | Path,
+    steps: int,
+    seed: int,
+    backend: BackendName = "mp",
 ) -> int:
-    """Print bare-env vs A3C (1 and 2 workers) steps/s and memory per worker."""
+    """Print bare-env vs A3C (1 and 2 workers; with ``backend="ray"`` also 2 Ray workers)
+    steps/s and memory per worker."""
     from sumo_rl_drive.a3c.bench import bench_learner
     from sumo_rl_drive.a3c.config import load_agent
     from sumo_rl_drive.training import HighwayEnvFactory
@@ -121,7 +129,11 @@ def bench_learner_cli(
     # fail early, in this process, on a bad file
     scenario = load_scenario(resolve_scenario(scenario_file))
     agent = load_agent(resolve_agent(agent_file))
-    r = bench_learner(HighwayEnvFactory(scenario), agent, steps, seed)
+    if backend == "ray":
+        from sumo_rl_drive.a3c.ray_backend import import_ray
+
+        import_ray()  # the extra: one line before any measurement
+    r = bench_learner(HighwayEnvFactory(scenario), agent, steps, seed, backend)
     for k, v in r.items():
         print(f"{k:32s} {v}")
     print(json.dumps(r))

@@ -102,7 +102,7 @@ def _bench(a: argparse.Namespace) -> int:
     if a.breakdown:
         return bench_breakdown_cli(a.scenario, a.agent, a.steps, a.seed)
     if a.learner:
-        return bench_learner_cli(a.scenario, a.agent, a.steps, a.seed)
+        return bench_learner_cli(a.scenario, a.agent, a.steps, a.seed, a.backend)
     return bench_env(a.scenario, a.steps, a.seed)
 
 

@@ -148,6 +148,13 @@ def build_parser(handlers: Mapping[str, Handler]) -> argparse.ArgumentParser:
         "against raw SUMO)",
     )
     be.add_argument(
+        "--backend",
+        choices=("mp", "ray"),
+        default="mp",
+        help="with --learner: ray also measures 2 workers on the Ray backend and prints "
+        "ray_over_mp (default: %(default)s)",
+    )
+    be.add_argument(
         "--breakdown",
         action="store_true",
         help="where a training step's time goes: the worker loop of the agent in this "

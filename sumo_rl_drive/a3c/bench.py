@@ -7,7 +7,9 @@ Measures, each over ``steps_per_run`` global env steps:
   directories. Their steps/s run from the first to the last env step seen by the trainer,
   so process start-up is excluded;
 - the ratios (learner overhead: 1 worker / bare; scaling: 2 workers / 1 worker, ideally 2
-  on two free cores) and each worker process's peak RSS.
+  on two free cores) and each worker process's peak RSS;
+- with ``backend="ray"``, A3C with 2 workers on the Ray backend too (a local Ray), and
+  ``ray_over_mp``: its steps/s over the mp backend's with 2 workers, same run.
 """
 
 from __future__ import annotations
@@ -18,6 +20,7 @@ import time
 from pathlib import Path
 from typing import Any
 
+from sumo_rl_drive.a3c.backend import BackendName
 from sumo_rl_drive.a3c.config import AgentConfig
 from sumo_rl_drive.a3c.trainer import TrainConfig, TrainSummary, train
 from sumo_rl_drive.a3c.worker import EnvFactory
@@ -43,7 +46,11 @@ def bare_env_steps_per_s(env_factory: EnvFactory, steps: int, seed: int) -> floa
 
 
 def bench_learner(
-    env_factory: EnvFactory, agent: AgentConfig, steps_per_run: int, seed: int = 0
+    env_factory: EnvFactory,
+    agent: AgentConfig,
+    steps_per_run: int,
+    seed: int = 0,
+    backend: BackendName = "mp",
 ) -> dict[str, Any]:
     """Bare env vs A3C with 1 and 2 workers; returns the figures (keys as named below).
 
@@ -52,7 +59,8 @@ def bench_learner(
         ``a3c_1_worker_steps_per_s``, ``a3c_2_workers_steps_per_s``,
         ``ratio_1_worker_to_bare``, ``ratio_2_workers_to_1_worker``,
         ``peak_rss_mb_1_worker`` and ``peak_rss_mb_2_workers`` (lists, one per worker
-        process [MiB]).
+        process [MiB]); with ``backend="ray"`` also ``ray_2_workers_steps_per_s`` and
+        ``ray_over_mp``.
     """
     if steps_per_run < 1:
         raise ConfigError(f"steps_per_run: {steps_per_run} must be >= 1")
@@ -70,7 +78,19 @@ def bench_learner(
                 seed=seed,
             )
             runs[workers] = train(config)
+        if backend == "ray":
+            ray_config = TrainConfig(env_factory=env_factory, agent=agent, steps=steps_per_run,
+                                     out_dir=Path(tmp) / "ray-2", workers=2, seed=seed,
+                                     backend="ray")  # fmt: skip
+            runs[-2] = train(ray_config)
     one, two = runs[1].steps_per_s, runs[2].steps_per_s
+    extra: dict[str, Any] = {}
+    if backend == "ray":
+        ray_two = runs[-2].steps_per_s
+        extra = {
+            "ray_2_workers_steps_per_s": ray_two,
+            "ray_over_mp": ray_two / two if two > 0 else float("nan"),
+        }
     return {
         "steps_per_run": steps_per_run,
         "cpu_count": os.cpu_count(),
@@ -81,4 +101,5 @@ def bench_learner(
         "ratio_2_workers_to_1_worker": two / one if one > 0 else float("nan"),
         "peak_rss_mb_1_worker": list(runs[1].worker_peak_rss_mb),
         "peak_rss_mb_2_workers": list(runs[2].worker_peak_rss_mb),
+        **extra,
     }

@@ -78,6 +78,8 @@ def connect(address: str | None, workers: int) -> bool:
     ray = import_ray()
     if ray.is_initialized():
         return False
+    if address:
+        _check_reachable(address)
     options: dict[str, Any] = {"log_to_driver": False, "logging_level": "ERROR"}
     try:
         if address:
@@ -85,13 +87,33 @@ def connect(address: str | None, workers: int) -> bool:
         else:  # a local Ray's workers inherit this environment: let them import what
             # this process imports (an env factory's module, say)
             os.environ["PYTHONPATH"] = os.pathsep.join(p for p in sys.path if p)
-            ray.init(num_cpus=workers, include_dashboard=False, **options)
+            # Ray nices its workers to 15; the mp backend's run at the trainer's priority
+            ray.init(num_cpus=workers, include_dashboard=False,
+                     _system_config={"worker_niceness": 0}, **options)  # fmt: skip
     except (ConnectionError, RuntimeError, ValueError, TimeoutError) as exc:
         first = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
         where = f"--address {address}" if address else "--backend ray"
         raise ConfigError(f"{where}: cannot start or join Ray ({first})") from None
     _connected_here = True
     return True
+
+
+def _check_reachable(address: str, timeout_s: float = 5.0) -> None:
+    """A one-line :class:`ConfigError` unless ``HOST:PORT`` accepts a TCP connection (Ray
+    itself would retry for minutes); ``auto`` and other forms are left to Ray."""
+    target = address.removeprefix("ray://")
+    host, sep, port = target.rpartition(":")
+    if not sep or not port.isdigit():
+        return
+    try:
+        with socket.create_connection((host or "127.0.0.1", int(port)), timeout=timeout_s):
+            pass
+    except OSError as exc:
+        reason = exc.strerror or type(exc).__name__
+        raise ConfigError(
+            f"--address {address}: cannot reach the Ray cluster ({reason}); start it with "
+            "`ray start --head` and give the address it prints"
+        ) from None
 
 
 def disconnect() -> None:

@@ -183,9 +183,12 @@ def _results_run(a: argparse.Namespace) -> int:
 
 
 def _results_table(a: argparse.Namespace) -> int:
-    from sumo_rl_drive.evaluation.results import results_table
+    from sumo_rl_drive.evaluation.results import grid_table, results_table
 
-    print(results_table(Path(a.dir)))
+    if a.grid is not None:
+        print(grid_table(Path(a.dir), a.grid))
+    else:
+        print(results_table(Path(a.dir)))
     return 0
 
 

@@ -437,5 +437,12 @@ def build_parser(handlers: Mapping[str, Handler]) -> argparse.ArgumentParser:
     rr.set_defaults(func=handlers["results_run"])
     rt = res.add_parser("table", help="print the evaluation table of a results run's folder")
     rt.add_argument("dir", metavar="DIR", help="the folder of `results run --out DIR` (required)")
+    rt.add_argument(
+        "--grid",
+        nargs="*",
+        metavar="FOLDER",
+        help="one row per scenario and a column per policy folder (these, in order; none "
+        "given: all): mean return (episodes ending in a collision / off the road)",
+    )
     rt.set_defaults(func=handlers["results_table"])
     return p

@@ -178,3 +178,31 @@ def results_table(root: Path) -> str:
             label = f"{label} ({folder})"
         lines.append(f"| {summary.parent.parent.name} | {label} | " + " | ".join(cells) + " |")
     return "\n".join(lines)
+
+
+def grid_table(root: Path, folders: Sequence[str] | None = None) -> str:
+    """One row per scenario, one column per evaluation folder (``folders``, in this order;
+    default: every folder found, sorted): ``mean return (C/O)``, with C and O the episodes
+    that ended in a collision and off the road, from each ``evaluation.csv`` (no final
+    newline). ``–`` where a scenario has no such folder."""
+    tables = sorted(
+        p for p in root.glob(f"*/*/{output_files.EVALUATION}") if not p.parent.name.startswith(".")
+    )
+    if not tables:
+        raise ConfigError(f"{root}: no evaluations (*/*/{output_files.EVALUATION})")
+    cells: dict[str, dict[str, str]] = {}
+    for table in tables:
+        ev = pd.read_csv(table)
+        crashed = int((ev["collisions"] > 0).sum())
+        off = int((ev["offroad"] > 0).sum())
+        scenario, folder = table.parent.parent.name, table.parent.name
+        cells.setdefault(scenario, {})[folder] = f"{ev['return'].mean():.0f} ({crashed}/{off})"
+    found = sorted({f for row in cells.values() for f in row})
+    columns = list(folders) if folders else found
+    lines = [
+        "| scenario | " + " | ".join(columns) + " |",
+        "|" + "---|" * (len(columns) + 1),
+    ]
+    for scenario, row in sorted(cells.items()):
+        lines.append(f"| {scenario} | " + " | ".join(row.get(c, "–") for c in columns) + " |")
+    return "\n".join(lines)

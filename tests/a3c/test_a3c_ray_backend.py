@@ -86,3 +86,27 @@ def test_backend_ray_without_a_reachable_cluster_is_one_line(
     assert "--address 127.0.0.1:1" in err[0]
     assert not (tmp_path / "run").exists()
     assert time.monotonic() - t0 < 120
+
+
+def test_a_two_node_cluster_runs_a_worker_on_each_node(tmp_path: Path) -> None:
+    from ray.cluster_utils import Cluster
+
+    niceness = {"worker_niceness": 0}
+    cluster = Cluster(initialize_head=True,
+                      head_node_args={"num_cpus": 1, "_system_config": niceness})  # fmt: skip
+    try:
+        cluster.add_node(num_cpus=1)
+        cluster.wait_for_nodes()
+        summary = train(_config(tmp_path, 1500, ray_address=cluster.address))
+        assert summary.global_step == 1500
+        header, rows = _rows(tmp_path / "workers.csv")
+        assert header == ["worker", "launch", "node", "pid", "start_wall_s", "end_wall_s", "exit"]
+        assert sorted(r["worker"] for r in rows) == ["0", "1"]
+        assert len({r["node"] for r in rows}) == 2  # one CPU per node: one worker each
+        assert all(r["exit"] == "ok" for r in rows)
+        _, ckpt = load_policy(tmp_path / "checkpoint.pt")
+        assert ckpt.progress.global_step == 1500
+    finally:
+        if ray.is_initialized():
+            ray.shutdown()
+        cluster.shutdown()

@@ -19,6 +19,7 @@ from helpers import ROOT, ROUTES
 
 from sumo_rl_drive import cli as cli_module
 from sumo_rl_drive.cli import main
+from sumo_rl_drive.errors import ConfigError
 from sumo_rl_drive.evaluation import results
 from sumo_rl_drive.evaluation.metrics import METRIC_COLUMNS
 from sumo_rl_drive.evaluation.results import results_table
@@ -240,3 +241,28 @@ def test_results_run_evaluates_into_the_table_layout(tmp_path: Path) -> None:
         assert cells[3] == "0.00 ± 0.00"  # no collision in 5 s
         assert cells[5] == "5.0 ± 0.0"  # the whole 5 s episode
     assert res.stdout == results_table(out) + "\n"
+
+
+def test_grid_table_has_a_row_per_scenario_and_a_column_per_folder(tmp_path: Path) -> None:
+    def evaluation(
+        folder: Path, returns: list[float], collisions: list[int], off: list[int]
+    ) -> None:
+        folder.mkdir(parents=True)
+        pd.DataFrame({"return": returns, "collisions": collisions, "offroad": off}).to_csv(
+            folder / "evaluation.csv", index=False
+        )
+
+    evaluation(tmp_path / "v01" / "sumo", [100.0, 200.0], [0, 0], [0, 0])
+    evaluation(tmp_path / "v01" / "a3c-new", [50.0, 20.0], [1, 0], [0, 1])
+    evaluation(tmp_path / "v02" / "sumo", [10.0, 30.0], [2, 0], [0, 0])
+    assert results.grid_table(tmp_path, ["a3c-new", "sumo"]) == "\n".join(
+        [
+            "| scenario | a3c-new | sumo |",
+            "|---|---|---|",
+            "| v01 | 35 (1/1) | 150 (0/0) |",
+            "| v02 | – | 20 (1/0) |",
+        ]
+    )
+    assert results.grid_table(tmp_path).splitlines()[0] == "| scenario | a3c-new | sumo |"
+    with pytest.raises(ConfigError, match="no evaluations"):
+        results.grid_table(tmp_path / "v01" / "sumo")

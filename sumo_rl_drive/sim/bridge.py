@@ -124,6 +124,7 @@ class SumoBridge:
         args = self._args(seed)
         try:
             if self._sumo is not None:
+                self._unsubscribe()  # the ego's context subscription goes with the old run
                 libsumo.load(args[1:])
             else:
                 if libsumo.isLoaded():

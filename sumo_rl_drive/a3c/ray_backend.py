@@ -88,7 +88,8 @@ def connect(address: str | None, workers: int) -> bool:
             # this process imports (an env factory's module, say)
             os.environ["PYTHONPATH"] = os.pathsep.join(p for p in sys.path if p)
             # Ray nices its workers to 15; the mp backend's run at the trainer's priority
-            ray.init(num_cpus=workers, include_dashboard=False,
+            # address "local": a new Ray of our own, never one a previous run left behind
+            ray.init(address="local", num_cpus=workers, include_dashboard=False,
                      _system_config={"worker_niceness": 0}, **options)  # fmt: skip
     except (ConnectionError, RuntimeError, ValueError, TimeoutError) as exc:
         first = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__

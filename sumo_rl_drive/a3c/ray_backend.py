@@ -302,7 +302,8 @@ class RayBackend:
                 self._events.append(WorkerEnded(slot, self._launch_of[slot], exit_))
 
     def _replace(self, slot: int, why: str, already_dropped: bool = False) -> None:
-        _log(f"worker {slot} (pid {self._where.get(slot, ('', 0))[1]}) died: {why}")
+        pid = self._where.get(slot, ("", 0))[1]
+        _log(f"worker {slot} ({f'pid {pid}' if pid else 'not started'}) died: {why}")
         if not already_dropped:
             self._drop(slot, why)
         if self._stopping or self.global_step() >= self._spec.step_budget:
@@ -313,7 +314,7 @@ class RayBackend:
             )
         self.restarts += 1
         self.start(slot)
-        _log(f"worker {slot} replaced (pid {self._where[slot][1]})")
+        _log(f"worker {slot} replaced")
 
     def enforce_join_timeout(self, now: float) -> None:
         """Nothing to enforce: a chunk ends within about a second."""

@@ -7,6 +7,7 @@ from __future__ import annotations
 import csv
 import os
 import signal
+import sys
 import time
 from pathlib import Path
 
@@ -88,8 +89,13 @@ def test_backend_ray_without_a_reachable_cluster_is_one_line(
     assert time.monotonic() - t0 < 120
 
 
-def test_a_two_node_cluster_runs_a_worker_on_each_node(tmp_path: Path) -> None:
+def test_a_two_node_cluster_runs_a_worker_on_each_node(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
     from ray.cluster_utils import Cluster
+
+    # the nodes' workers import the toy env from tests/ (on a real cluster: the package)
+    monkeypatch.setenv("PYTHONPATH", os.pathsep.join(p for p in sys.path if p))
 
     niceness = {"worker_niceness": 0}
     cluster = Cluster(initialize_head=True,

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import dataclasses
 import socket
 import sys
 import time
@@ -11,7 +10,7 @@ from typing import Any
 
 from sumo_rl_drive.a3c.messages import Message, WorkerEnded, WorkerFailed, WorkerStarted
 from sumo_rl_drive.a3c.shared_models import SharedModels
-from sumo_rl_drive.a3c.worker import Counter, Flag, WorkerSpec, derive_seed, worker_main
+from sumo_rl_drive.a3c.worker import Counter, Flag, WorkerSpec, next_launch, worker_main
 from sumo_rl_drive.errors import TrainingError
 
 _HOST = socket.gethostname()
@@ -58,9 +57,7 @@ class WorkerPool:
 
     def start(self, slot: int) -> None:
         """Launch a process for ``slot`` (seed from run seed, slot and launch count)."""
-        seed = derive_seed(self._run_seed, slot, self.launches[slot])
-        self.launches[slot] += 1
-        spec = dataclasses.replace(self._spec, slot=slot, seed=seed)
+        spec, launch = next_launch(self._spec, self._run_seed, self.launches, slot)
         queue = self._ctx.Queue()
         proc = self._ctx.Process(
             target=worker_main,
@@ -70,8 +67,8 @@ class WorkerPool:
         )
         proc.start()
         self._procs[slot], self._queues[slot] = proc, queue
-        self._launch_of[slot] = self.launches[slot] - 1
-        self._events.append(WorkerStarted(slot, self._launch_of[slot], _HOST, proc.pid))
+        self._launch_of[slot] = launch
+        self._events.append(WorkerStarted(slot, launch, _HOST, proc.pid))
 
     def start_all(self, workers: int) -> None:
         for slot in range(workers):

@@ -17,7 +17,6 @@ when a backend is built.
 
 from __future__ import annotations
 
-import dataclasses
 import os
 import socket
 import sys
@@ -45,7 +44,7 @@ from sumo_rl_drive.a3c.worker import (
     RolloutLoop,
     SourceChangedError,
     WorkerSpec,
-    derive_seed,
+    next_launch,
     peak_rss_kb,
 )
 from sumo_rl_drive.errors import ConfigError, TrainingError
@@ -242,13 +241,11 @@ class RayBackend:
 
     # -------------------------------------------------------------- workers
     def start(self, slot: int) -> None:
-        seed = derive_seed(self._run_seed, slot, self.launches[slot])
-        self.launches[slot] += 1
-        spec = dataclasses.replace(self._spec, slot=slot, seed=seed)
+        spec, launch = next_launch(self._spec, self._run_seed, self.launches, slot)
         actor = self._actor_cls.remote(spec, self.server)
         self._actors[slot] = actor
         self._where[slot] = ("", 0)
-        self._launch_of[slot] = self.launches[slot] - 1
+        self._launch_of[slot] = launch
         self._calls[actor.run.remote(CHUNK_S)] = slot  # says where it runs when it returns
 
     def start_all(self, workers: int) -> None:

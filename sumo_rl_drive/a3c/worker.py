@@ -10,6 +10,7 @@ trainer is the only process that writes files.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import os
 import signal
@@ -78,6 +79,17 @@ def derive_seed(run_seed: int, slot: int, launch: int) -> int:
     """A 32-bit seed for worker ``slot``'s ``launch``-th process (replacements differ)."""
     state = np.random.SeedSequence((run_seed, slot, launch)).generate_state(1, dtype=np.uint32)
     return int(state[0])
+
+
+def next_launch(
+    template: WorkerSpec, run_seed: int, launches: list[int], slot: int
+) -> tuple[WorkerSpec, int]:
+    """The spec of ``slot``'s next worker (its seed derived from the run seed, the slot
+    and its launch count) and that launch's number; counts the launch in ``launches``."""
+    launch = launches[slot]
+    launches[slot] += 1
+    seed = derive_seed(run_seed, slot, launch)
+    return dataclasses.replace(template, slot=slot, seed=seed), launch
 
 
 def reserve_step(counter: Counter, budget: int) -> int | None:

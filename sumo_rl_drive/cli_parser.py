@@ -442,7 +442,8 @@ def build_parser(handlers: Mapping[str, Handler]) -> argparse.ArgumentParser:
         nargs="*",
         metavar="FOLDER",
         help="one row per scenario and a column per policy folder (these, in order; none "
-        "given: all): mean return (episodes ending in a collision / off the road)",
+        "given: all): mean return (episodes ending in a collision / off the road) "
+        "(default: the long table, a row per scenario and policy)",
     )
     rt.set_defaults(func=handlers["results_table"])
     return p

@@ -177,7 +177,7 @@ def describe_scenario(sc: Scenario) -> str:
         return f"{lo:g}" if lo == hi else f"{lo:g}-{hi:g}"
 
     return (
-        f"{sc.name}: {sc.network.file.name} ({sc.network.driving_side}-hand), traveling "
+        f"{sc.name}: {sc.network.driving_side}-hand on {sc.network.file.name}, traveling "
         f"{span(*t.traveling.speed_range)} km/h × {span(*t.traveling.density_range)} /km, "
         f"passing {span(*t.passing.speed_range)} km/h × {span(*t.passing.density_range)} /km, "
         f"{sc.episode.length_s:g} s episodes"

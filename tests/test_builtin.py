@@ -23,6 +23,7 @@ from sumo_rl_drive.cli import build_parser, main
 from sumo_rl_drive.env.highway import HighwayCruiseEnv
 from sumo_rl_drive.errors import ConfigError
 from sumo_rl_drive.scenario import load_scenario
+from sumo_rl_drive.scenario_set import as_set, load_scenario_or_set
 
 ROOT = Path(__file__).resolve().parents[1]
 SCENARIOS = sorted(p.stem for p in (ROOT / "routes").glob("*.yaml"))
@@ -112,8 +113,8 @@ def test_names_are_of_their_kind() -> None:
 
 @pytest.mark.parametrize("name", SCENARIOS)
 def test_every_shipped_scenario_loads(name: str) -> None:
-    sc = load_scenario(resolve_scenario(name))
-    assert sc.network_path.parent == ROOT / "networks"
+    sc = load_scenario_or_set(resolve_scenario(name))
+    assert all(m.network_path.parent == ROOT / "networks" for m in as_set(sc).members)
 
 
 def test_an_installed_copy_comes_first(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:

@@ -18,6 +18,7 @@ from sumo_rl_drive.cli import main
 from sumo_rl_drive.config_files import MAX_FILE_BYTES
 from sumo_rl_drive.errors import ConfigError
 from sumo_rl_drive.scenario import load_scenario, scenario_from_dict
+from sumo_rl_drive.scenario_set import load_scenario_or_set
 from sumo_rl_drive.seeds import MAX_SEED
 
 
@@ -149,5 +150,5 @@ def test_scenario_check_refuses_a_network_the_env_cannot_drive(
 
 
 def test_the_shipped_scenarios_still_load() -> None:
-    for path in sorted(ROUTES.glob("*.yaml")):
-        assert load_scenario(path).name == path.stem
+    for path in sorted([*ROUTES.glob("*.yaml"), *ROUTES.glob("*/*.yaml")]):
+        assert load_scenario_or_set(path).name == path.stem

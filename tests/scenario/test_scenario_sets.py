@@ -61,7 +61,7 @@ def test_a_set_file_loads_its_members_and_weights(two_members: Path) -> None:
     assert s.probabilities.tolist() == [0.75, 0.25]
     assert s.members[1].network.driving_side == "right"
     lines = s.describe()
-    assert lines[0].startswith(" 75.0%  a: ring-r200-lefthand.net.xml (left-hand), traveling 90")
+    assert lines[0].startswith(" 75.0%  a: left-hand on ring-r200-lefthand.net.xml, traveling 90")
 
 
 def test_a_scenario_file_loads_as_a_scenario_and_wraps_as_a_set_of_one() -> None:

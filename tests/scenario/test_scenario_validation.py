@@ -19,7 +19,7 @@ from helpers import LEFT_NET, RIGHT_NET, ROOT, ROUTES
 from sumo_rl_drive.errors import ConfigError
 from sumo_rl_drive.scenario import LaneTraffic, Scenario, load_scenario, scenario_from_dict
 
-SHIPPED = sorted(ROUTES.glob("*.yaml"))
+SHIPPED = sorted(p for p in ROUTES.glob("*.yaml") if p.stem != "generalist")  # not a set
 
 
 def write(tmp_path: Path, raw: Any, name: str = "bad.yaml") -> Path:
@@ -130,7 +130,7 @@ BAD = [
     (
         "type-speed",
         _set("traffic.traveling.speed_kmh", "fast"),
-        ["traffic.traveling.speed_kmh:", "valid number", "'fast'"],
+        ["traffic.traveling.speed_kmh:", "expected a number", "'fast'"],
     ),
     (
         "type-density",
@@ -201,8 +201,8 @@ BAD = [
         _set("traffic.passing.density_per_km", [10, 25]),
         ["traffic.passing:", "130 km/h", "allowed up to 22.9"],
     ),
-    ("zero-speed", _set("traffic.traveling.speed_kmh", 0), ["speed_kmh:", "greater than 0"]),
-    ("too-fast", _set("traffic.passing.speed_kmh", 250), ["speed_kmh:", "less than or equal"]),
+    ("zero-speed", _set("traffic.traveling.speed_kmh", 0), ["speed_kmh:", "within (0, 200]"]),
+    ("too-fast", _set("traffic.passing.speed_kmh", 250), ["speed_kmh:", "within (0, 200]"]),
     ("ego-too-fast", _set("ego.start.speed_kmh", 300), ["ego.start.speed_kmh:", "[0, 200]"]),
     ("negative-position", _set("ego.start.position_m", -5), ["position_m: must be >= 0"]),
     ("zero-episode", _set("episode.length_s", 0), ["episode.length_s:", "greater than 0"]),

@@ -69,7 +69,7 @@ def _worst_episode(
     worst = ev.loc[ev["return"].idxmin()]
     ep = int(worst["episode"])
     end = episode_end(traj, ep)
-    how = "collision" if worst["collisions"] else "off the road" if worst["offroad"] else "end"
+    how = "collision" if worst["collisions"] else "road exit" if worst["offroad"] else "end"
     title = (
         f"worst episode {ep} (seed {int(worst['seed'])}, return {worst['return']:.0f}): "
         f"last 16 s to the {how} at {end:.1f} s"

@@ -15,6 +15,7 @@ from __future__ import annotations
 from collections.abc import Sequence
 from typing import Any
 
+import numpy as np
 import torch
 
 from sumo_rl_drive.a3c.checkpoint import all_finite, load_models_state, models_state
@@ -22,6 +23,10 @@ from sumo_rl_drive.a3c.config import AgentConfig
 from sumo_rl_drive.a3c.shared_models import build_shared_models
 
 Weights = tuple[dict[str, torch.Tensor], dict[str, torch.Tensor]]
+FlatWeights = tuple[np.ndarray, np.ndarray]
+"""Both networks' parameters (float32) and buffers (float64) as two flat arrays, in
+``parameters()`` / ``buffers()`` order, actor first: one pickle each instead of one per
+tensor (:meth:`ParameterServer.flat_weights`, :func:`load_flat`)."""
 """The actor's and the critic's ``state_dict`` (parameters and observation statistics)."""
 Grads = Sequence[torch.Tensor | None]
 """One network's gradients, in ``parameters()`` order (``None``: no gradient)."""
@@ -83,6 +88,37 @@ class ParameterServer:
             self.updates += 1
         return self.weights()
 
+    def push_flat(
+        self, grads: np.ndarray | None, obs: np.ndarray, reserve: int
+    ) -> tuple[FlatWeights, int, int]:
+        """:meth:`apply` and :meth:`reserve` in one call, in the wire format of
+        :func:`flatten_grads` / :func:`load_flat`: the worker's rollout in, the new weights
+        and its next block of ``reserve`` global steps out."""
+        m = self.models
+        split = None
+        if grads is not None:
+            tensors = torch.from_numpy(grads)
+            sizes = [p.numel() for net in (m.actor, m.critic) for p in net.parameters()]
+            chunks = iter(torch.split(tensors, sizes))
+            split = [
+                [next(chunks).view_as(p) for p in net.parameters()] for net in (m.actor, m.critic)
+            ]
+        self.apply(split[0] if split else None, split[1] if split else None,
+                   torch.from_numpy(obs))  # fmt: skip
+        return self.flat_weights(), *self.reserve(reserve)
+
+    def flat_weights(self) -> FlatWeights:
+        """Every parameter of both networks in one float32 array, every buffer (the
+        observation statistics) in one float64 array."""
+        m = self.models
+        nets = (m.actor, m.critic)
+        params = [p.detach().reshape(-1) for net in nets for p in net.parameters()]
+        buffers = [b.detach().reshape(-1).double() for net in nets for b in net.buffers()]
+        return (
+            torch.cat(params).numpy(),
+            torch.cat(buffers).numpy() if buffers else np.zeros(0),
+        )
+
     def finite(self) -> bool:
         """Whether every weight is finite."""
         return all_finite(self.models.actor) and all_finite(self.models.critic)
@@ -90,3 +126,30 @@ class ParameterServer:
     def state(self) -> dict[str, Any]:
         """Copies of the networks' and optimizers' state (for checkpoints and evaluations)."""
         return models_state(self.models)
+
+
+def flatten_grads(actor: torch.nn.Module, critic: torch.nn.Module) -> np.ndarray:
+    """Both networks' gradients in one float32 array (zeros where a parameter has none)."""
+    return torch.cat(
+        [
+            (p.grad if p.grad is not None else torch.zeros_like(p)).detach().reshape(-1)
+            for net in (actor, critic)
+            for p in net.parameters()
+        ]
+    ).numpy()
+
+
+@torch.no_grad()
+def load_flat(actor: torch.nn.Module, critic: torch.nn.Module, weights: FlatWeights) -> None:
+    """Copy :data:`FlatWeights` into the networks in place (views of them stay valid)."""
+    params, buffers = (torch.from_numpy(w) for w in weights)
+    i = 0
+    for net in (actor, critic):
+        for p in net.parameters():
+            p.copy_(params[i : i + p.numel()].view_as(p))
+            i += p.numel()
+    j = 0
+    for net in (actor, critic):
+        for b in net.buffers():
+            b.copy_(buffers[j : j + b.numel()].view_as(b).to(b.dtype))
+            j += b.numel()

@@ -17,6 +17,7 @@ when a backend is built.
 
 from __future__ import annotations
 
+import math
 import os
 import socket
 import sys
@@ -36,7 +37,11 @@ from sumo_rl_drive.a3c.messages import (
     WorkerStarted,
 )
 from sumo_rl_drive.a3c.networks import Actor, Critic
-from sumo_rl_drive.a3c.parameter_server import ParameterServer, Weights
+from sumo_rl_drive.a3c.parameter_server import (
+    ParameterServer,
+    flatten_grads,
+    load_flat,
+)
 from sumo_rl_drive.a3c.shared_models import SharedModels
 from sumo_rl_drive.a3c.update import UpdateStats, rollout_gradients
 from sumo_rl_drive.a3c.worker import (
@@ -125,24 +130,48 @@ def disconnect() -> None:
 
 
 class RayLink:
-    """:class:`~sumo_rl_drive.a3c.worker.LearnerLink` to a parameter-server actor."""
+    """:class:`~sumo_rl_drive.a3c.worker.LearnerLink` to a parameter-server actor: one
+    call per rollout (its gradients and observations in, the new weights and the next
+    block of global steps out), flat arrays on the wire.
+
+    The call does not block the worker: the next rollout starts on the new weights if
+    they are back when it starts, else on the weights it has (at most one update old, as
+    a Hogwild worker's can be); a worker waits only for step numbers, and for its last
+    update before it sends the next.
+    """
 
     def __init__(self, server: Any, block: int) -> None:
         self.server, self.block = server, block
         self.steps: list[int] = []  # reserved, not yet used global steps
-        self.fresh: Weights | None = None  # the weights the last update returned
+        self.pending: Any = None  # the last push_flat call, until its result is taken
+        self.asked = False  # whether that call reserves steps
         self.outbox: list[Message] = []
         self.budget_left = True
+        self.nets: tuple[Actor, Critic] | None = None
 
     def pull(self, actor: Actor, critic: Critic) -> None:
         ray = import_ray()
-        weights = self.fresh if self.fresh is not None else ray.get(self.server.weights.remote())
-        self.fresh = None
-        with torch.no_grad():  # in place: the acting path holds views of these tensors
-            actor.load_state_dict(weights[0])
-            critic.load_state_dict(weights[1])
+        self.nets = (actor, critic)
+        if self.pending is None and not self.steps and self.budget_left:  # the first rollout
+            load_flat(actor, critic, ray.get(self.server.flat_weights.remote()))
+        elif self.pending is not None:
+            ready, _ = ray.wait([self.pending], timeout=0)
+            if ready:
+                self._collect()
+
+    def _collect(self) -> None:
+        """Take the pending call's result: load its weights, keep its steps."""
+        weights, first, count = import_ray().get(self.pending)
+        self.pending = None
+        if self.nets is not None:
+            load_flat(*self.nets, weights)
+        if self.asked:
+            self.steps = list(range(first + count - 1, first - 1, -1)) + self.steps
+            self.budget_left = count > 0
 
     def reserve(self) -> int | None:
+        if not self.steps and self.pending is not None and self.asked:
+            self._collect()  # its block of steps is what this rollout needs
         if not self.steps and self.budget_left:
             first, count = import_ray().get(self.server.reserve.remote(self.block))
             self.steps = list(range(first + count - 1, first - 1, -1))  # popped in order
@@ -151,15 +180,18 @@ class RayLink:
 
     def push(self, rollout: Rollout, actor: Actor, critic: Critic, agent: AgentConfig) -> Any:
         stats: UpdateStats = rollout_gradients(*rollout, actor, critic, agent)
-        grads = None
-        if stats.policy_loss == stats.policy_loss:  # not NaN: apply it
-            grads = tuple(
-                [None if p.grad is None else p.grad.detach().clone() for p in net.parameters()]
-                for net in (actor, critic)
-            )
-        a, c = grads if grads is not None else (None, None)
-        self.fresh = import_ray().get(self.server.apply.remote(a, c, rollout.obs))
+        grads = None if math.isnan(stats.policy_loss) else flatten_grads(actor, critic)
+        if self.pending is not None:
+            self._collect()  # one update in flight per worker
+        self.asked = self.budget_left and len(self.steps) < self.block
+        ask = self.block if self.asked else 0
+        self.pending = self.server.push_flat.remote(grads, rollout.obs.numpy(), ask)
         return stats
+
+    def flush(self) -> None:
+        """Wait for the last update (before the worker stops)."""
+        if self.pending is not None:
+            self._collect()
 
     def send(self, message: Any) -> None:
         self.outbox.append(message)
@@ -197,6 +229,7 @@ class WorkerActor:
             out, self.link.outbox = self.link.outbox, []
             return out, False, self.where()
         if not going:
+            self.link.flush()
             self.loop.env.close()
             self.link.outbox.append(WorkerExit(self.spec.slot, peak_rss_kb()))
         out, self.link.outbox = self.link.outbox, []

@@ -184,3 +184,28 @@ def test_backend_ray_without_the_extra_is_one_line(
         "pip install -e '.[ray]'"
     ]
     assert not (tmp_path / "r").exists()
+
+
+def test_the_flat_wire_format_round_trips_and_updates_alike() -> None:
+    from sumo_rl_drive.a3c.parameter_server import flatten_grads, load_flat
+
+    models = shared_models(AGENT, OBS, ACT)
+    by_lists = ParameterServer(AGENT, OBS, ACT, models_state(models), 0, 100)
+    by_flat = ParameterServer(AGENT, OBS, ACT, models_state(models), 0, 100)
+    actor, critic = build_models(OBS, ACT, AGENT)
+    load_flat(actor, critic, by_flat.flat_weights())
+    _same_state(
+        {"actor": actor.state_dict(), "critic": critic.state_dict(),
+         "actor_optimizer": {"state": {}}, "critic_optimizer": {"state": {}}},
+        {**by_lists.state(), "actor_optimizer": {"state": {}}, "critic_optimizer": {"state": {}}},
+    )  # fmt: skip
+    rollout = _rollout(4)
+    rollout_gradients(*rollout, actor, critic, AGENT)
+    grads = [[p.grad for p in net.parameters()] for net in (actor, critic)]
+    by_lists.apply(grads[0], grads[1], rollout.obs)
+    weights, first, count = by_flat.push_flat(flatten_grads(actor, critic), rollout.obs.numpy(), 5)
+    assert (first, count) == (1, 5)
+    _same_state(by_lists.state(), by_flat.state())
+    load_flat(actor, critic, weights)
+    for name, t in by_lists.weights()[0].items():
+        assert torch.equal(actor.state_dict()[name], t), name

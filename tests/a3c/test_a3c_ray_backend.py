@@ -69,9 +69,9 @@ def test_a_killed_worker_actor_is_replaced(tmp_path: Path) -> None:
             killed.append(pid)
             os.kill(pid, signal.SIGKILL)
 
-    summary = train(_config(tmp_path, 3000, monitor=monitor))
+    summary = train(_config(tmp_path, 10000, monitor=monitor))  # long enough to kill one
     assert killed and summary.worker_restarts >= 1
-    assert summary.global_step == 3000
+    assert summary.global_step == 10000
     _, episodes = _rows(tmp_path / "episodes.csv")
     assert [int(r["episode"]) for r in episodes] == list(range(1, len(episodes) + 1))
 

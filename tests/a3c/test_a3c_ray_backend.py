@@ -45,7 +45,9 @@ def test_a_ray_run_writes_the_mp_run_folder_and_resumes_on_mp(tmp_path: Path) ->
     header, episodes = _rows(tmp_path / "episodes.csv")
     assert header == list(EPISODE_COLUMNS)
     assert [int(r["episode"]) for r in episodes] == list(range(1, len(episodes) + 1))
-    assert {r["worker"] for r in episodes} == {"0", "1"}
+    assert {r["worker"] for r in episodes} <= {"0", "1"}  # one may start late and do little
+    _, launches = _rows(tmp_path / "workers.csv")
+    assert sorted(r["worker"] for r in launches) == ["0", "1"]
     header, progress = _rows(tmp_path / "progress.csv")
     assert header == list(PROGRESS_COLUMNS) and int(progress[-1]["global_step"]) == 2000
     _, ckpt = load_policy(tmp_path / "checkpoint.pt")

@@ -125,11 +125,7 @@ class WorkerPool:
             raise TrainingError(f"worker {slot}: {err.error}")
         if self._stop.value or self._counter_value() >= self._spec.step_budget:
             return
-        if self.restarts >= self._max_restarts:
-            raise TrainingError(
-                f"workers died {self.restarts + 1} times; giving up (last: worker {slot}, {why})"
-            )
-        self.restarts += 1
+        self.restarts = count_restart(self.restarts, self._max_restarts, slot, why)
         self.start(slot)
         _log(f"worker {slot} replaced (pid {self._procs[slot].pid})")
 
@@ -185,6 +181,16 @@ class WorkerPool:
             queue.close()
         self._procs.clear()
         self._queues.clear()
+
+
+def count_restart(restarts: int, max_restarts: int, slot: int, why: str) -> int:
+    """The session's restarts after one more for ``slot`` (died of ``why``); a
+    :class:`TrainingError` when that would exceed ``max_restarts``."""
+    if restarts >= max_restarts:
+        raise TrainingError(
+            f"workers died {restarts + 1} times; giving up (last: worker {slot}, {why})"
+        )
+    return restarts + 1
 
 
 def _log(message: str) -> None:

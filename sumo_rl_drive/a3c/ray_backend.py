@@ -42,6 +42,7 @@ from sumo_rl_drive.a3c.parameter_server import (
     flatten_grads,
     load_flat,
 )
+from sumo_rl_drive.a3c.pool import count_restart
 from sumo_rl_drive.a3c.shared_models import SharedModels
 from sumo_rl_drive.a3c.update import UpdateStats, rollout_gradients
 from sumo_rl_drive.a3c.worker import (
@@ -338,11 +339,7 @@ class RayBackend:
             self._drop(slot, why)
         if self._stopping or self.global_step() >= self._spec.step_budget:
             return
-        if self.restarts >= self._max_restarts:
-            raise TrainingError(
-                f"workers died {self.restarts + 1} times; giving up (last: worker {slot}, {why})"
-            )
-        self.restarts += 1
+        self.restarts = count_restart(self.restarts, self._max_restarts, slot, why)
         self.start(slot)
         _log(f"worker {slot} replaced")
 

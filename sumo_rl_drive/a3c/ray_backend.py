@@ -5,7 +5,8 @@ per process) and the same rollout loop as the multiprocess backend
 (:class:`~sumo_rl_drive.a3c.worker.RolloutLoop`); it reaches the learner through
 :class:`RayLink`: step numbers in blocks of ``t_max``, one call per rollout that sends the
 clipped gradients and the rollout's observations to the :class:`ParameterServer` actor
-(no CPU of its own) and gets the fresh weights back. The trainer drives each worker in
+(no CPU of its own) and gets the fresh weights and the next block back, without holding
+up the next rollout (it starts on them if they are back). The trainer drives each worker in
 chunks of about a second (``run``), collects the episodes and rollouts each chunk
 reports, and writes every file itself, as with the multiprocess backend. A worker whose
 process dies is replaced with a fresh seed; the chunk it was running is lost (its
@@ -288,10 +289,6 @@ class RayBackend:
 
     def pids(self) -> dict[int, int]:
         return {slot: self._where[slot][1] for slot in self._actors if self._where[slot][1]}
-
-    def nodes(self) -> dict[int, str]:
-        """``slot -> node`` of the live workers."""
-        return {slot: self._where[slot][0] for slot in self._actors}
 
     def all_done(self) -> bool:
         return not self._calls

@@ -34,7 +34,7 @@ from sumo_rl_drive.seeds import MAX_SEED
 
 MAX_MEMBERS = 256
 
-#: What the members of a set must share, as (description, how to read it off a member).
+#: What the members of a set must share: field name -> how to read it off a member.
 SHARED_FIELDS = {
     "reward": lambda sc: sc.reward_spec().to_dict(),
     "episode.step_length_s": lambda sc: sc.episode.step_length_s,

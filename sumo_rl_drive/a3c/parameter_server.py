@@ -48,7 +48,6 @@ class ParameterServer:
         self.models = build_shared_models(agent, obs_size, action_size, seed=0)
         load_models_state(self.models, state)
         self.step, self.budget = global_step, budget
-        self.updates = 0
 
     def reserve(self, n: int) -> tuple[int, int]:
         """``(first, count)``: global steps ``first .. first + count - 1`` (1-based) are
@@ -71,10 +70,10 @@ class ParameterServer:
 
     def apply(
         self, actor_grads: Grads | None, critic_grads: Grads | None, obs: torch.Tensor
-    ) -> Weights:
+    ) -> None:
         """One rollout's update: merge ``obs`` into the observation statistics, then (if
         given: ``None`` for a skipped, non-finite update) set the gradients and step both
-        optimizers. Returns the new weights."""
+        optimizers."""
         m = self.models
         for net in (m.actor, m.critic):
             if net.obs_norm is not None:
@@ -85,8 +84,6 @@ class ParameterServer:
                 for p, g in zip(net.parameters(), grads, strict=True):
                     p.grad = None if g is None else g.detach().clone()
                 opt.step()
-            self.updates += 1
-        return self.weights()
 
     def push_flat(
         self, grads: np.ndarray | None, obs: np.ndarray, reserve: int

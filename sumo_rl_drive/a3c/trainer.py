@@ -202,7 +202,7 @@ class _Session:
             trainer_pid=os.getpid(),
             source_digest=source_digest(),
         )
-        self.pool = _backend(config, ctx, spec, shared, start.global_step, launches)
+        self.backend = _backend(config, ctx, spec, shared, start.global_step, launches)
         self.stream = (
             ScalarStream(config.out_dir, start.global_step) if config.tensorboard else None
         )
@@ -248,7 +248,7 @@ class _Session:
         return self.start.wall_time_s + time.perf_counter() - self.t0
 
     def _global_step(self) -> int:
-        return self.pool.global_step()
+        return self.backend.global_step()
 
     def run(self) -> TrainSummary:
         cfg = self.config
@@ -264,7 +264,7 @@ class _Session:
             if not self.ckpt_path.exists():  # so that --resume works from the very start
                 self._save(self.start.global_step)
             if self.start.global_step < cfg.steps:
-                self.pool.start_all(cfg.workers)
+                self.backend.start_all(cfg.workers)
             while not self._tick(bar):
                 time.sleep(_POLL_S)
             gstep = self._global_step()
@@ -282,14 +282,14 @@ class _Session:
             self._save_on_stop("interrupted")
             raise
         except _WriteFailed:  # the folder cannot take more: keep the checkpoint on disk
-            self.pool.shutdown(timeout_s=5.0)
+            self.backend.shutdown(timeout_s=5.0)
             raise
         except TrainingError:
             self._save_on_stop("stopped by the error below")
             raise
         finally:
-            self.pool.shutdown(timeout_s=cfg.join_timeout_s)
-            for msg in self.pool.poll():  # the launches the shutdown ended
+            self.backend.shutdown(timeout_s=cfg.join_timeout_s)
+            for msg in self.backend.poll():  # the launches the shutdown ended
                 if isinstance(msg, WorkerEnded):
                     self.workers_log.ended(msg)
             self.workers_log.close()
@@ -304,7 +304,7 @@ class _Session:
     def _tick(self, bar: Any) -> bool:
         """One supervision step; True when every worker has finished."""
         cfg = self.config
-        for msg in self.pool.poll():
+        for msg in self.backend.poll():
             self._handle(msg)
         gstep, now = self._global_step(), time.perf_counter()
         if gstep > self.seen_step:
@@ -329,10 +329,10 @@ class _Session:
             self.next_ckpt = self._next_multiple(gstep, cfg.agent.checkpoint_every)
         bar.update(gstep - bar.n)  # a no-op when the bar is disabled
         if cfg.monitor is not None:
-            cfg.monitor(TrainerStatus(gstep, cfg.steps, self.pool.pids(), self.pool.restarts))
-        if self.pool.all_done():
+            cfg.monitor(TrainerStatus(gstep, cfg.steps, self.backend.pids(), self.backend.restarts))
+        if self.backend.all_done():
             return True
-        self.pool.enforce_join_timeout(now)
+        self.backend.enforce_join_timeout(now)
         return False
 
     def _handle(self, msg: Message) -> None:
@@ -351,7 +351,7 @@ class _Session:
                     self.workers_log.ended(msg)
 
     def _finite(self) -> bool:
-        return self.pool.finite()
+        return self.backend.finite()
 
     def _check_finite(self, gstep: int) -> None:
         if self._finite():
@@ -362,8 +362,8 @@ class _Session:
             if self._finite():
                 print(f"a3c: transient non-finite read at step {gstep} ignored", file=sys.stderr)
                 return
-        self.pool.request_stop()
-        models = self.pool.models()
+        self.backend.request_stop()
+        models = self.backend.models()
         copies = [
             (f"{net}.{name}", torch.isfinite(p.detach().clone()))  # see all_finite
             for net, model in (("actor", models.actor), ("critic", models.critic))
@@ -389,12 +389,12 @@ class _Session:
         """A checkpoint payload of the shared networks now (None if not finite)."""
         progress = Progress(*self._counts(gstep), self._wall_time())
         return checkpoint_payload(
-            self.pool.models(),
+            self.backend.models(),
             self.config.agent,
             *self.sizes,
             progress,
             self.config.seed,
-            tuple(self.pool.launches),
+            tuple(self.backend.launches),
         )
 
     def _save(self, gstep: int) -> None:
@@ -403,12 +403,12 @@ class _Session:
             with self._writing(self.ckpt_path):
                 save_checkpoint(
                     self.ckpt_path,
-                    self.pool.models(),
+                    self.backend.models(),
                     self.config.agent,
                     *self.sizes,
                     progress=progress,
                     seed=self.config.seed,
-                    worker_launches=tuple(self.pool.launches),
+                    worker_launches=tuple(self.backend.launches),
                 )
         except _WriteFailed:
             raise
@@ -420,7 +420,7 @@ class _Session:
     def _save_on_stop(self, why: str) -> None:
         """After Ctrl-C or a fatal error, keep the steps since the last checkpoint, unless
         the weights are not finite (then the last good checkpoint stays as it is)."""
-        self.pool.shutdown(timeout_s=5.0)
+        self.backend.shutdown(timeout_s=5.0)
         if self._finite():
             self._save(self._global_step())
             print(f"a3c: {why}; checkpoint saved to {self.ckpt_path}", file=sys.stderr)
@@ -440,7 +440,7 @@ class _Session:
             steps_per_s=session_steps / span if span > 0 else 0.0,
             mean_return=r.recent_mean_return(),
             collisions_per_1000s=r.cumulative_collision_rate(),
-            worker_restarts=self.pool.restarts,
+            worker_restarts=self.backend.restarts,
             worker_peak_rss_mb=tuple(kb / 1024.0 for kb in self.peak_rss_kb),
         )
         if self.config.progress:

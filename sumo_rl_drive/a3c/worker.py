@@ -175,7 +175,7 @@ def _train_loop(
     # If the trainer dies (kill -9) we are re-parented: stop. Its pid comes from the spec,
     # since the trainer may already be gone by the time this line runs.
     trainer_pid = spec.trainer_pid or os.getppid()
-    link = SharedMemoryLink(shared, counter, stop, queue, spec.step_budget)
+    link = SharedMemoryLink(shared, counter, queue, spec.step_budget)
     with RolloutLoop(spec, link) as loop:
         while not stop.value and os.getppid() == trainer_pid and loop.rollout():
             pass
@@ -212,10 +212,8 @@ class SharedMemoryLink:
     """:class:`LearnerLink` of the multiprocess backend: the shared-memory networks and
     optimizers (Hogwild), the locked step counter and the worker's own queue."""
 
-    def __init__(
-        self, shared: SharedModels, counter: Counter, stop: Flag, queue: Any, budget: int
-    ) -> None:
-        self.shared, self.counter, self.stop, self.queue = shared, counter, stop, queue
+    def __init__(self, shared: SharedModels, counter: Counter, queue: Any, budget: int) -> None:
+        self.shared, self.counter, self.queue = shared, counter, queue
         self.budget = budget
 
     def pull(self, actor: Actor, critic: Critic) -> None:

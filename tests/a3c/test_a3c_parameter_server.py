@@ -67,7 +67,7 @@ def test_same_gradients_in_same_weights_out_as_the_shared_memory_path(rollouts: 
     torch.manual_seed(0)
     mp_side = shared_models(AGENT, OBS, ACT)
     server = ParameterServer(AGENT, OBS, ACT, models_state(mp_side), 0, 1000)
-    link = SharedMemoryLink(mp_side, _Counter(0), None, queue.Queue(), 1000)  # type: ignore[arg-type]
+    link = SharedMemoryLink(mp_side, _Counter(0), queue.Queue(), 1000)  # type: ignore[arg-type]
     for k in range(rollouts):
         rollout = _rollout(k)
         # the mp path: the worker's local nets, pulled from the shared ones, then push
@@ -93,7 +93,8 @@ def test_a_skipped_update_still_counts_its_observations() -> None:
     models = shared_models(AGENT, OBS, ACT)
     server = ParameterServer(AGENT, OBS, ACT, models_state(models), 0, 100)
     before = server.weights()
-    after = server.apply(None, None, torch.ones(3, OBS))
+    server.apply(None, None, torch.ones(3, OBS))
+    after = server.weights()
     assert server.models.critic.obs_norm is not None
     assert float(server.models.critic.obs_norm.count) == 3
     for name, t in before[0].items():
@@ -153,7 +154,7 @@ def test_one_worker_trains_alike_on_both_links() -> None:
     spec = WorkerSpec(0, 11, make_toy_env, AGENT, 3, 2, step_budget=300)
     mp_models = copy.deepcopy(start)
     q: queue.Queue[Any] = queue.Queue()
-    with RolloutLoop(spec, SharedMemoryLink(mp_models, _Counter(0), None, q, 300)) as loop:  # type: ignore[arg-type]
+    with RolloutLoop(spec, SharedMemoryLink(mp_models, _Counter(0), q, 300)) as loop:  # type: ignore[arg-type]
         while loop.rollout():
             pass
     server = ParameterServer(AGENT, 3, 2, models_state(start), 0, 300)

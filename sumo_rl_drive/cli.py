@@ -141,13 +141,20 @@ def _distil(a: argparse.Namespace) -> int:
     from sumo_rl_drive.distillation import DistilConfig, distil_guard
 
     cfg = DistilConfig(
-        rounds=a.rounds, episodes_per_round=a.episodes, starts_per_round=a.starts, seed=a.seed
+        rounds=a.rounds,
+        episodes_per_round=a.episodes,
+        starts_per_round=a.starts,
+        seed=a.seed,
+        teacher=a.teacher,
+        epochs=a.epochs,
+        lr=a.lr,
     )
     scenarios = a.scenario or list(DISTIL_SCENARIOS)
     for r in distil_guard(a.checkpoint, scenarios, Path(a.out), cfg):
         print(
             f"round {r.round}: {r.steps} steps, guard relabelled {r.override_share:.2%}, "
-            f"{r.collisions} collisions, {r.offroad} off-road, loss {r.loss:.4f}"
+            f"{r.collisions} collisions, {r.offroad} off-road, loss {r.loss:.4f}, "
+            f"|teacher - student| {r.disagreement:.3f}"
         )
     print(f"wrote {a.out} and {output_files.distil_rounds(Path(a.out))}")
     return 0

@@ -22,7 +22,7 @@ RESULT_SCENARIOS = (
     "highway-dense",
     "highway-righthand",
 )  # the evaluation table's (as evaluation/results.py's)
-RESULT_POLICIES = ("a3c", "a3c+guard", "sumo", "keep-lane", "random")
+RESULT_POLICIES = ("a3c", "a3c+guard", "sumo", "keep-lane", "cruise", "random")
 
 SCENARIO_ARG = "FILE|NAME"
 SCENARIO_HELP = "a scenario file, or the name of a shipped one (`scenario list`)"
@@ -272,7 +272,9 @@ def build_parser(handlers: Mapping[str, Handler]) -> argparse.ArgumentParser:
     )
     rep.set_defaults(func=handlers["report"])
 
-    di = sub.add_parser("distil", help="teach a checkpoint's actor the cut-in guard (DAgger)")
+    di = sub.add_parser(
+        "distil", help="teach a checkpoint's actor a teacher's driving (DAgger, see --teacher)"
+    )
     di.add_argument(
         "--checkpoint",
         required=True,
@@ -285,6 +287,13 @@ def build_parser(handlers: Mapping[str, Handler]) -> argparse.ArgumentParser:
         metavar=SCENARIO_ARG,
         help=f"scenario to drive, repeat for several: {SCENARIO_HELP}, or a set file (its "
         f"members) (default: {' '.join(DISTIL_SCENARIOS)})",
+    )
+    di.add_argument(
+        "--teacher",
+        choices=("guard", "cruise"),
+        default="guard",
+        help="guard: the checkpoint's own policy behind the cut-in guard; cruise: the rule "
+        "driver of evaluate --policy cruise (default: %(default)s)",
     )
     di.add_argument(
         "--rounds", type=int, default=8, metavar="N", help="DAgger rounds (default: %(default)s)"
@@ -304,6 +313,16 @@ def build_parser(handlers: Mapping[str, Handler]) -> argparse.ArgumentParser:
         help="6 s episodes (starts) driven per round, after them (default: %(default)s)",
     )
     di.add_argument(
+        "--epochs",
+        type=int,
+        default=8,
+        metavar="N",
+        help="passes over all data after each round (default: %(default)s)",
+    )
+    di.add_argument(
+        "--lr", type=float, default=1e-4, metavar="LR", help="Adam's step (default: %(default)s)"
+    )
+    di.add_argument(
         "--seed",
         type=int,
         default=3000,
@@ -321,9 +340,10 @@ def build_parser(handlers: Mapping[str, Handler]) -> argparse.ArgumentParser:
     ev = sub.add_parser("evaluate", help="score a policy or a baseline on a scenario")
     ev.add_argument(
         "--policy",
-        choices=("a3c", "sumo", "keep-lane", "random"),
+        choices=("a3c", "sumo", "keep-lane", "cruise", "random"),
         required=True,
-        help="a3c (a checkpoint's policy), sumo (SUMO's driver), keep-lane or random (required)",
+        help="a3c (a checkpoint's policy), sumo (SUMO's driver), keep-lane, cruise (a rule driver "
+        "that overtakes) or random (required)",
     )
     ev.add_argument(
         "--checkpoint",

@@ -1,22 +1,31 @@
-"""Distil the cut-in guard into a trained actor (DAgger), so the network alone holds back.
+"""Distil a teacher into a trained actor (DAgger), so the network alone drives like it.
 
-The teacher is the checkpoint's own policy (mean action) behind the :class:`CutInGuard`;
-the student starts as a copy of it. Each round the student drives (its mean action plus
-a little Gaussian noise, no guard), every visited observation is labelled with the
-teacher's action in that state, and the student's mean is regressed onto all labels
-collected so far. Only states where the guard would override change the labels, so the
-student keeps the policy's driving and learns where to hold its lane. The trunk and the
-mean head are fitted; the variance head's weights, the critic and the optimizer
-statistics stay the checkpoint's.
+Two teachers (``DistilConfig.teacher``):
+
+- ``guard``: the checkpoint's own policy (mean action) behind the :class:`CutInGuard`, so
+  the network alone holds back where the guard would have vetoed a cut-in;
+- ``cruise``: the :class:`CruiseDriver` rule driver (curve speeds, overtaking), which
+  knows nothing of the checkpoint; its first round is driven by the teacher itself (plus
+  the exploration noise), so the data starts on the roads the student should drive.
+
+The student starts as a copy of the checkpoint's actor. Each round the student drives (its
+mean action plus a little Gaussian noise, no guard), every visited observation is labelled
+with the teacher's action in that state, and the student's mean is regressed onto all
+labels collected so far. With ``guard`` only states where the guard would override change
+the labels, so the student keeps the policy's driving and learns where to hold its lane.
+The trunk and the mean head are fitted; the variance head's weights, the critic, the
+observation normalisation and the optimizer statistics stay the checkpoint's.
 """
 
 from __future__ import annotations
 
 import copy
 import hashlib
-from collections.abc import Sequence
+import math
+from collections.abc import Callable, Sequence
 from dataclasses import asdict, dataclass
 from pathlib import Path
+from typing import Literal
 
 import numpy as np
 import pandas as pd
@@ -29,6 +38,7 @@ from sumo_rl_drive.atomic import atomic_open, atomic_write_text
 from sumo_rl_drive.builtin import resolve_checkpoint, resolve_scenario
 from sumo_rl_drive.env.highway import HighwayCruiseEnv
 from sumo_rl_drive.errors import ConfigError
+from sumo_rl_drive.policies.cruise import CruiseDriver
 from sumo_rl_drive.policies.guard import CutInGuard
 from sumo_rl_drive.policies.trained import policy_env
 from sumo_rl_drive.scenario import Scenario
@@ -61,6 +71,7 @@ class DistilConfig:
     # are one state in 300 of a long episode
     starts_per_round: int = 80
     start_length_s: float = 6.0  # [s]
+    teacher: Literal["guard", "cruise"] = "guard"  # see the module docstring
 
 
 @dataclass(frozen=True)
@@ -69,10 +80,11 @@ class RoundReport:
 
     round: int
     steps: int  # env steps driven by the student this round
-    override_share: float  # share of this round's steps the guard relabelled
+    override_share: float  # share of this round's steps the guard relabelled (0: cruise)
     collisions: int  # episodes of this round that ended in a collision
     offroad: int
     loss: float  # weighted MSE after the round's fit
+    disagreement: float  # mean |label - student's mean action| this round, both axes
 
 
 def distil_guard(
@@ -100,6 +112,8 @@ def distil_guard(
             f"distil: --rounds {cfg.rounds} and --episodes {cfg.episodes_per_round} must be"
             f" >= 1, --starts {cfg.starts_per_round} >= 0"
         )
+    if cfg.epochs < 1 or not (math.isfinite(cfg.lr) and 0 < cfg.lr <= 1):
+        raise ConfigError(f"distil: --epochs {cfg.epochs} must be >= 1, --lr {cfg.lr} in (0, 1]")
     episodes = cfg.rounds * (cfg.episodes_per_round + cfg.starts_per_round)
     check_seed(cfg.seed, "--seed", last=cfg.seed + episodes - 1)
     if not scenarios:
@@ -150,6 +164,18 @@ def _distil(
     teacher.eval()
     student = copy.deepcopy(teacher)
     guard = CutInGuard(gate_s=cfg.gate_s, anticipate_mps2=cfg.anticipate_mps2)
+    cruise = CruiseDriver()
+
+    def label(obs: torch.Tensor, env: HighwayCruiseEnv) -> tuple[np.ndarray, float]:
+        """The teacher's action for this state and the sample's loss weight."""
+        if cfg.teacher == "cruise":
+            return cruise.act(env), 1.0
+        with torch.no_grad():
+            wanted = teacher(obs)[0].numpy()
+        before = guard.overrides
+        action = guard.filter(np.clip(wanted, -1.0, 1.0), env)
+        return action, cfg.override_weight if guard.overrides > before else 1.0
+
     rng = np.random.default_rng(cfg.seed)
     fitted = [*student.trunk.parameters(), *student.mean_head.parameters()]
     opt = torch.optim.Adam(fitted, lr=cfg.lr)
@@ -158,7 +184,9 @@ def _distil(
     reports = []
     for r in range(cfg.rounds):
         first, overrides = len(data.weights), guard.overrides
+        teacher_drives = cfg.teacher == "cruise" and r == 0
         ends = {"collision": 0, "offroad": 0}
+        gaps: list[float] = []
         batches = (  # (episode length, the round's first seed, count)
             (cfg.length_s, cfg.seed + r * cfg.episodes_per_round, cfg.episodes_per_round),
             (cfg.start_length_s, starts_seed + r * cfg.starts_per_round, cfg.starts_per_round),
@@ -171,7 +199,9 @@ def _distil(
                 env = policy_env(ckpt, scenario.with_length(length_s))
                 try:
                     for seed in seeds:
-                        end = _drive(env, seed, student, teacher, guard, data, cfg, rng)
+                        end = _drive(
+                            env, seed, student, label, teacher_drives, data, gaps, cfg, rng
+                        )
                         if end is not None:
                             ends[end] += 1
                 finally:
@@ -179,8 +209,15 @@ def _distil(
         loss = _fit(student, data.obs, data.labels, data.weights, opt, cfg, rng)
         steps = len(data.weights) - first
         share = (guard.overrides - overrides) / steps
-        reports.append(RoundReport(r, steps, share, ends["collision"], ends["offroad"], loss))
+        disagreement = float(np.mean(gaps))
+        reports.append(
+            RoundReport(r, steps, share, ends["collision"], ends["offroad"], loss, disagreement)
+        )
     return reports, student
+
+
+Labeller = Callable[[torch.Tensor, HighwayCruiseEnv], tuple[np.ndarray, float]]
+"""``label(obs, env) -> (teacher's action, loss weight)`` for the state the env is in."""
 
 
 @dataclass
@@ -196,24 +233,27 @@ def _drive(
     env: HighwayCruiseEnv,
     seed: int,
     student: Actor,
-    teacher: Actor,
-    guard: CutInGuard,
+    label: Labeller,
+    teacher_drives: bool,
     data: _Data,
+    gaps: list[float],
     cfg: DistilConfig,
     rng: np.random.Generator,
 ) -> str | None:
-    """One episode driven by the student, every state labelled; how it ended, if early."""
+    """One episode driven by the student (or the teacher), every state labelled and its
+    gap to the student's mean action appended to ``gaps``; how it ended, if early."""
     obs, _ = env.reset(seed=seed)
     while True:
+        x = torch.as_tensor(obs, dtype=torch.float32)
         with torch.no_grad():
-            x = torch.as_tensor(obs, dtype=torch.float32)
             own = student(x)[0].numpy()
-            wanted = teacher(x)[0].numpy()
-        before = guard.overrides
-        data.labels.append(guard.filter(np.clip(wanted, -1.0, 1.0), env))
+        wanted, weight = label(x, env)
+        data.labels.append(wanted)
         data.obs.append(obs)
-        data.weights.append(cfg.override_weight if guard.overrides > before else 1.0)
-        noisy = own + cfg.action_noise * rng.standard_normal(own.shape)
+        data.weights.append(weight)
+        gaps.append(float(np.abs(wanted - own).sum()))
+        driven = wanted if teacher_drives else own
+        noisy = driven + cfg.action_noise * rng.standard_normal(own.shape)
         obs, _, terminated, truncated, info = env.step(np.clip(noisy, -1.0, 1.0))
         if terminated or truncated:
             if info["collision"]:

@@ -28,6 +28,7 @@ from sumo_rl_drive.env.highway import HighwayCruiseEnv
 from sumo_rl_drive.env.settings import EgoDriver
 from sumo_rl_drive.errors import ConfigError, SumoRlDriveError
 from sumo_rl_drive.evaluation.metrics import METRIC_COLUMNS, episode_metrics
+from sumo_rl_drive.policies.cruise import CruiseDriver
 from sumo_rl_drive.policies.guard import CutInGuard
 from sumo_rl_drive.policies.keep_lane import LaneKeepingDriver
 from sumo_rl_drive.policies.trained import policy_env
@@ -37,7 +38,7 @@ from sumo_rl_drive.seeds import check_seed
 from sumo_rl_drive.sim.cars import CAR_LENGTH_M, centre_of
 from sumo_rl_drive.units import KMH_PER_MS
 
-POLICIES = ("a3c", "sumo", "keep-lane", "random")
+POLICIES = ("a3c", "sumo", "keep-lane", "cruise", "random")
 EVALUATION_COLUMNS = ["policy", "episode", "seed", *METRIC_COLUMNS]
 TRAJECTORY_COLUMNS = [
     "episode",
@@ -71,6 +72,9 @@ def make_actor(
     if policy == "keep-lane":
         driver = LaneKeepingDriver(lane=0, desired_speed_kmh=110.0)
         return (lambda obs, env: driver.act(env)), None
+    if policy == "cruise":
+        cruise = CruiseDriver()
+        return (lambda obs, env: cruise.act(env)), None
     if policy == "random":
         rng = np.random.default_rng(seed)
         return (lambda obs, env: rng.uniform(-1.0, 1.0, size=2).astype(np.float32)), None

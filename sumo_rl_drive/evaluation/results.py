@@ -27,7 +27,7 @@ RESULT_SCENARIOS = ("highway", "highway-sparse", "highway-dense", "highway-right
 """The evaluation scenarios: shipped names (:mod:`sumo_rl_drive.builtin`), as the CLI's
 defaults."""
 
-RESULT_POLICIES = ("a3c", "a3c+guard", "sumo", "keep-lane", "random")
+RESULT_POLICIES = ("a3c", "a3c+guard", "sumo", "keep-lane", "cruise", "random")
 """The table's policies, in run order: the checkpoint alone and behind the cut-in guard,
 and the three baselines."""
 

@@ -1,0 +1,172 @@
+"""A hand-written highway driver that overtakes: the ``cruise`` baseline and teacher.
+
+:class:`LaneKeepingDriver` (lane centre PD + IDM at 110 km/h) plus two rules, both read
+from what the policy observes (the ten nearest cars, the road ahead), never tuned to one
+scenario's geometry or traffic:
+
+- **Curve speed.** No faster than ``√(curve_accel / |κ|)`` on any curve within reach,
+  braking toward it at ``curve_decel`` at most (the road's curvature table ahead).
+- **Lane choice.** From the traveling lane it moves over when its leader is slower than
+  it wants to drive and the passing lane is free enough; from the passing lane it moves
+  back as soon as the traveling lane ahead lets it keep its speed. A move needs a gap:
+  no car alongside, a car behind in the target lane that would not have to brake harder
+  than ``rear_decel`` to stay behind, and room ahead of it. A move whose gaps shrink
+  below ``abort_share`` of that before the ego's centre crosses the lane line is
+  called off.
+
+It is the ``cruise`` policy of ``evaluate`` and ``results run``, and the teacher that
+``distil --teacher cruise`` copies into a network.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from sumo_rl_drive.env.highway import HighwayCruiseEnv
+from sumo_rl_drive.env.observation import Surroundings
+from sumo_rl_drive.policies.keep_lane import LaneKeepingDriver, lateral_speed
+from sumo_rl_drive.sim.cars import CAR_LENGTH_M
+from sumo_rl_drive.sim.road import Projection, RoadGeometry
+from sumo_rl_drive.units import MS_PER_KMH
+
+
+class CruiseDriver:
+    """Lane keeping, IDM, a curve speed limit and rule-based overtaking (see the module)."""
+
+    def __init__(
+        self,
+        desired_speed_kmh: float = 110.0,
+        curve_accel: float = 5.5,  # lateral acceleration allowed on curves [m/s²]
+        curve_decel: float = 1.5,  # braking toward a curve ahead [m/s²]
+        # a leader this much under the desired speed is passed: with highway-paper's
+        # reward the passing lane (lane term 0.90 against 0.95) pays only if the
+        # traveling lane's speed term falls below 0.90/0.95, i.e. 10.4 km/h under 110
+        slower_kmh: float = 11.0,
+        lookahead_s: float = 5.0,  # leaders within this time gap count [s]
+        rear_decel: float = 1.5,  # a car behind in the target lane brakes at most this [m/s²]
+        min_gap_m: float = 8.0,  # bumper gap needed ahead and behind in the target lane [m]
+        rear_headway_s: float = 0.6,  # ... plus this time gap at the rear car's speed [s]
+        dt_ahead: float = 0.1,  # the curvature is read this far ahead (steering lag) [s]
+        abort_share: float = 0.5,  # a move goes on while gaps are this share of the need
+    ) -> None:
+        self.dt_ahead, self.abort_share = dt_ahead, abort_share
+        self.v0 = desired_speed_kmh * MS_PER_KMH
+        self.curve_accel, self.curve_decel = curve_accel, curve_decel
+        self.slower = slower_kmh * MS_PER_KMH
+        self.lookahead_s, self.rear_decel = lookahead_s, rear_decel
+        self.min_gap_m, self.rear_headway_s = min_gap_m, rear_headway_s
+        self.keep = tuple(
+            LaneKeepingDriver(lane=k, desired_speed_kmh=desired_speed_kmh) for k in (0, 1)
+        )
+        self.target: int | None = None  # the lane it drives toward
+        self.lane_changes = 0
+        self._curvature: tuple[RoadGeometry, np.ndarray, np.ndarray] | None = None
+
+    def act(self, env: HighwayCruiseEnv) -> np.ndarray:
+        """The action in [-1, 1]² for :meth:`accelerations`."""
+        return np.clip(env.action_for(*self.accelerations(env)), -1.0, 1.0).astype(np.float32)
+
+    def accelerations(self, env: HighwayCruiseEnv) -> tuple[float, float]:
+        """Desired (a_x, a_y) in the ego's local frame [m/s²]."""
+        g, st = env.geometry, env.ego.state
+        proj = g.project(st.x, st.y)
+        lane = 0 if g.lane_offset(proj.d) < 0 else 1
+        if self.target is None or env.episode_steps == 0:
+            self.target = lane
+        self.target = self._choose_lane(env, lane, self.target)
+        a_x = self.keep[self.target].accelerations(env)[0]
+        if self.target != lane:  # mid-change: also stay behind the leader it leaves
+            a_x = min(a_x, self.keep[lane].accelerations(env)[0])
+        return min(a_x, self._curve_accel_x(g, proj.s, st.speed)), self._lateral(env, proj)
+
+    def _lateral(self, env: HighwayCruiseEnv, proj: Projection) -> float:
+        """Lateral acceleration toward the target lane's centre [m/s², + left]: the road's
+        ``v²·κ`` a step ahead (the exact table; :class:`LaneKeepingDriver` reads a wide
+        window further ahead and turns in ~2 m early on 120 m curves) plus PD."""
+        g, st = env.geometry, env.ego.state
+        s_table, k_table = self._curvature_table(g)
+        v = st.speed
+        k = float(np.interp(proj.s + v * self.dt_ahead, s_table, k_table, period=g.length))
+        err = proj.d - g.lane_centre_d(self.target or 0)
+        keep = self.keep[0]
+        return v * v * k - keep.kp * err - keep.kd * lateral_speed(st, proj.road_heading)
+
+    # ------------------------------------------------------------------ speed
+    def _curve_accel_x(self, g: RoadGeometry, s: float, v: float) -> float:
+        """The longitudinal acceleration that keeps to the curve speed limit ahead [m/s²]."""
+        s_table, k_table = self._curvature_table(g)
+        reach = v * v / (2 * self.curve_decel) + 30.0  # braking distance plus a margin [m]
+        ahead = np.arange(0.0, reach, 5.0)
+        k = np.abs(np.interp(s + ahead, s_table, k_table, period=g.length))
+        v_curve = np.sqrt(self.curve_accel / np.maximum(k, 1e-6))
+        allowed = float(np.min(np.sqrt(v_curve**2 + 2 * self.curve_decel * ahead)))
+        return 2.0 * (allowed - v)  # a P controller on the allowed speed [1/s]
+
+    def _curvature_table(self, g: RoadGeometry) -> tuple[np.ndarray, np.ndarray]:
+        if self._curvature is None or self._curvature[0] is not g:
+            s, k = g.curvature_table(spacing=2.0)
+            self._curvature = (g, s, k)
+        return self._curvature[1], self._curvature[2]
+
+    # ------------------------------------------------------------------ lanes
+    def _choose_lane(self, env: HighwayCruiseEnv, lane: int, target: int) -> int:
+        near = env.surroundings
+        if near is None:
+            return target
+        v = env.ego.state.speed
+        half = (env.params.length + CAR_LENGTH_M) / 2
+        if target != lane:  # changing: go on unless the gap has closed to half of the need
+            return target if self._gap_ok(near, target, v, half, self.abort_share) else lane
+        want = self._wanted_lane(near, lane, v, half)
+        if want != lane and self._gap_ok(near, want, v, half):
+            self.lane_changes += 1
+            return want
+        return lane
+
+    def _wanted_lane(self, near: Surroundings, lane: int, v: float, half: float) -> int:
+        """The lane it would rather be in, ignoring the gap."""
+        reach = max(40.0, self.lookahead_s * max(v, self.v0))
+        lead = {k: _leader_speed(near, k, v, half, reach) for k in (0, 1)}
+        if lane == 0:
+            slow = lead[0] is not None and lead[0] < min(self.v0, v + 2.0) - self.slower
+            better = lead[1] is None or (lead[0] is not None and lead[1] > lead[0] + 2.0)
+            return 1 if slow and better else 0
+        # passing lane: back when the traveling lane ahead lets it drive its desired speed
+        # (not its speed now: behind the car it passes it would return at once)
+        free = lead[0] is None or lead[0] >= self.v0 - self.slower
+        return 0 if free else 1
+
+    def _gap_ok(
+        self, near: Surroundings, lane: int, v: float, half: float, share: float = 1.0
+    ) -> bool:
+        """Whether the ego fits into ``lane`` now (see the module docstring), with
+        ``share`` of the gaps it needs to start a move."""
+        for (x, _), rel, car_lane in zip(near.xy, near.rel_speed, near.lanes, strict=False):
+            if car_lane != lane:
+                continue
+            gap = abs(x) - half  # bumper to bumper [m]
+            if gap < self.min_gap_m:
+                return False
+            if x < 0:  # behind: closing at rel, it must stay behind braking gently
+                v_rear = v + rel
+                need = self.min_gap_m + self.rear_headway_s * v_rear
+                if rel > 0:
+                    need += rel * rel / (2 * self.rear_decel)
+            else:  # ahead: if slower, the ego must not have to brake hard behind it
+                need = self.min_gap_m + 0.5 * v
+                if rel < 0:
+                    need += rel * rel / (2 * self.rear_decel)
+            if gap < share * need:
+                return False
+        return True
+
+
+def _leader_speed(
+    near: Surroundings, lane: int, v: float, half: float, reach: float
+) -> float | None:
+    """Speed of the nearest car ahead in ``lane`` within ``reach`` [m/s], None if none."""
+    best: tuple[float, float] | None = None
+    for (x, _), rel, car_lane in zip(near.xy, near.rel_speed, near.lanes, strict=False):
+        if car_lane == lane and x > 0 and x - half < reach and (best is None or x < best[0]):
+            best = (x, v + rel)
+    return None if best is None else best[1]

@@ -1,0 +1,164 @@
+"""The cruise rule driver on hand-built situations (the shipped ring's geometry, no SUMO),
+and driving real SUMO traffic on a tight ring."""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+from types import SimpleNamespace
+from typing import Any
+
+import pytest
+
+from sumo_rl_drive.env.observation import surroundings
+from sumo_rl_drive.evaluation.evaluate import evaluate
+from sumo_rl_drive.policies.cruise import CruiseDriver
+from sumo_rl_drive.sim.bridge import CarState
+from sumo_rl_drive.units import MS_PER_KMH
+from sumo_rl_drive.vehicle.model import VehicleState
+
+ROOT = Path(__file__).resolve().parents[2]
+EGO_LEN = 4.8  # [m]
+KMH = MS_PER_KMH
+
+
+def situation(
+    geometry: Any, s0: float, ego_d: float, speed: float, *others: tuple[float, int, float]
+) -> Any:
+    """A stand-in env: the ego at ring position ``s0``, ``ego_d`` off the centreline,
+    along the road at ``speed``; others as (ring distance from the ego [m], lane, speed)."""
+    g = geometry
+    x, y, h = g.point_at(s0, ego_d)
+    ego = VehicleState(x, y, h, speed)
+    cars = {}
+    for k, (ds, lane, car_speed) in enumerate(others):
+        cx, cy, ch = g.point_at(s0 + ds, g.lane_centre_d(lane))
+        cars[f"c{k}"] = CarState(
+            cx + 2.5 * math.cos(ch), cy + 2.5 * math.sin(ch), ch, car_speed, lane
+        )
+    lane = 0 if g.lane_offset(ego_d) < 0 else 1
+    return SimpleNamespace(
+        geometry=g,
+        ego=SimpleNamespace(state=ego),
+        surroundings=surroundings(ego, EGO_LEN, lane, cars),
+        params=SimpleNamespace(length=EGO_LEN),
+        episode_steps=5,
+        action_for=lambda a_x, a_y: (a_x / 3.0, a_y / 6.0),  # left-hand, vehicle frame
+    )
+
+
+STRAIGHT_S = 100.0  # on the south straight; the next curve (R 200 m) starts ~160 m ahead
+
+
+@pytest.fixture
+def g(left_geometry: Any) -> Any:
+    return left_geometry
+
+
+def toward(g: Any, lane: int, a_y: float) -> float:
+    """``a_y`` [m/s², + left] as a push toward ``lane``'s side of the road."""
+    return a_y * math.copysign(1.0, g.lane_centre_d(lane) - g.lane_centre_d(1 - lane))
+
+
+def test_a_slow_leader_with_a_free_passing_lane_is_overtaken(g: Any) -> None:
+    env = situation(g, STRAIGHT_S, g.lane_centre_d(0), 90 * KMH, (40.0, 0, 80 * KMH))
+    driver = CruiseDriver()
+    _, a_y = driver.accelerations(env)
+    assert driver.target == 1 and driver.lane_changes == 1
+    assert toward(g, 1, a_y) > 0.5  # it steers over
+
+
+def test_a_leader_a_little_slower_than_wished_is_followed(g: Any) -> None:
+    # 103 km/h: the passing lane's lower lane term would cost more than the 7 km/h gain
+    env = situation(g, STRAIGHT_S, g.lane_centre_d(0), 103 * KMH, (40.0, 0, 103 * KMH))
+    driver = CruiseDriver()
+    driver.accelerations(env)
+    assert driver.target == 0 and driver.lane_changes == 0
+
+
+@pytest.mark.parametrize(
+    "car",
+    [
+        (-25.0, 1, 130 * KMH),  # closing fast from behind
+        (2.0, 1, 90 * KMH),  # alongside
+        (14.0, 1, 70 * KMH),  # just ahead and slower
+    ],
+)
+def test_no_move_into_a_gap_that_is_not_there(g: Any, car: tuple[float, int, float]) -> None:
+    env = situation(g, STRAIGHT_S, g.lane_centre_d(0), 90 * KMH, (40.0, 0, 80 * KMH), car)
+    driver = CruiseDriver()
+    _, a_y = driver.accelerations(env)
+    assert driver.target == 0 and driver.lane_changes == 0
+    assert abs(a_y) < 0.1  # holds its lane centre
+
+
+def test_a_car_far_behind_leaves_the_gap_open(g: Any) -> None:
+    env = situation(
+        g, STRAIGHT_S, g.lane_centre_d(0), 90 * KMH, (40.0, 0, 80 * KMH), (-150.0, 1, 130 * KMH)
+    )
+    driver = CruiseDriver()
+    driver.accelerations(env)
+    assert driver.target == 1
+
+
+def test_back_to_the_traveling_lane_once_it_is_free(g: Any) -> None:
+    # the car it passed is behind and slower, nothing ahead in the traveling lane
+    env = situation(g, STRAIGHT_S, g.lane_centre_d(1), 110 * KMH, (-40.0, 0, 90 * KMH))
+    driver = CruiseDriver()
+    _, a_y = driver.accelerations(env)
+    assert driver.target == 0
+    assert toward(g, 0, a_y) > 0.5
+
+
+def test_no_return_while_the_traveling_lane_ahead_is_slow(g: Any) -> None:
+    # just past one slow car, the next one ahead: returning would only mean passing again
+    # (the first version went back and forth hundreds of times an episode)
+    env = situation(
+        g,
+        STRAIGHT_S,
+        g.lane_centre_d(1),
+        100 * KMH,
+        (-12.0, 0, 90 * KMH),
+        (60.0, 0, 90 * KMH),
+    )
+    driver = CruiseDriver()
+    driver.accelerations(env)
+    assert driver.target == 1 and driver.lane_changes == 0
+
+
+def test_a_move_is_called_off_when_a_car_comes_alongside(g: Any) -> None:
+    d_mid = 0.7 * g.lane_centre_d(0)  # on its way, its centre still in the traveling lane
+    free = situation(g, STRAIGHT_S, d_mid, 90 * KMH, (40.0, 0, 80 * KMH))
+    driver = CruiseDriver()
+    driver.accelerations(free)
+    assert driver.target == 1
+    crowded = situation(g, STRAIGHT_S, d_mid, 90 * KMH, (40.0, 0, 80 * KMH), (1.0, 1, 95 * KMH))
+    driver.accelerations(crowded)
+    assert driver.target == 0
+
+
+def test_it_brakes_ahead_of_a_curve_it_is_too_fast_for(g: Any) -> None:
+    # R 200 m: at most 20 m/s = 72 km/h; from 100 km/h, 124 m of braking at 1.5 m/s²
+    driver = CruiseDriver(curve_accel=2.0)
+    near = situation(g, STRAIGHT_S + 100.0, g.lane_centre_d(0), 100 * KMH)  # ~60 m ahead
+    assert driver.accelerations(near)[0] < -1.0
+    far = situation(g, STRAIGHT_S, g.lane_centre_d(0), 100 * KMH)  # ~160 m ahead
+    assert driver.accelerations(far)[0] > 0
+    assert CruiseDriver().accelerations(situation(g, STRAIGHT_S, 1.75, 100 * KMH))[0] > 0
+
+
+@pytest.mark.sumo
+def test_it_drives_a_tight_ring_and_overtakes_without_incident(tmp_path: Path) -> None:
+    # v02: R 120 m curves (keep-lane leaves them at its 110 km/h), 60 km/h traveling lane
+    table = evaluate(
+        "cruise",
+        ROOT / "routes" / "validation" / "v02-sparse-slow.yaml",
+        episodes=2,
+        seed=1000,
+        out_dir=tmp_path / "cruise",
+        length_s=60.0,
+    )
+    assert (table["collisions"] == 0).all() and (table["offroad"] == 0).all()
+    assert (table["sim_time_s"] >= 59.9).all()
+    assert table["overtakes"].sum() >= 1
+    assert table["mean_speed_kmh"].min() > 80.0  # not stuck behind the 60 km/h cars

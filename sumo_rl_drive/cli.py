@@ -138,7 +138,7 @@ def _report(a: argparse.Namespace) -> int:
 
 def _distil(a: argparse.Namespace) -> int:
     from sumo_rl_drive import output_files
-    from sumo_rl_drive.distillation import DistilConfig, distil_guard
+    from sumo_rl_drive.distillation import DistilConfig, distil
 
     cfg = DistilConfig(
         rounds=a.rounds,
@@ -150,7 +150,7 @@ def _distil(a: argparse.Namespace) -> int:
         lr=a.lr,
     )
     scenarios = a.scenario or list(DISTIL_SCENARIOS)
-    for r in distil_guard(a.checkpoint, scenarios, Path(a.out), cfg):
+    for r in distil(a.checkpoint, scenarios, Path(a.out), cfg):
         print(
             f"round {r.round}: {r.steps} steps, guard relabelled {r.override_share:.2%}, "
             f"{r.collisions} collisions, {r.offroad} off-road, loss {r.loss:.4f}, "

@@ -87,7 +87,7 @@ class RoundReport:
     disagreement: float  # mean |label - student's mean action| this round, both axes
 
 
-def distil_guard(
+def distil(
     checkpoint: str | Path,
     scenarios: Sequence[str | Path],
     out: Path,

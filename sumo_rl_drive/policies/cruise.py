@@ -16,6 +16,10 @@ scenario's geometry or traffic:
 
 It is the ``cruise`` policy of ``evaluate`` and ``results run``, and the teacher that
 ``distil --teacher cruise`` copies into a network.
+
+[1] highway-paper's speed and lateral-acceleration terms trade off best near 6 m/s² on a
+    120 m curve (0.88 against 0.85 at 5.5); 5.8 leaves a margin under the 6 m/s² action
+    scale for the lane keeping's corrections (4 episodes of v14: 1608 against 1572 at 5.5).
 """
 
 from __future__ import annotations
@@ -36,7 +40,7 @@ class CruiseDriver:
     def __init__(
         self,
         desired_speed_kmh: float = 110.0,
-        curve_accel: float = 5.5,  # lateral acceleration allowed on curves [m/s²]
+        curve_accel: float = 5.8,  # lateral acceleration allowed on curves [m/s²] [1]
         curve_decel: float = 1.5,  # braking toward a curve ahead [m/s²]
         # a leader this much under the desired speed is passed: with highway-paper's
         # reward the passing lane (lane term 0.90 against 0.95) pays only if the
@@ -128,7 +132,8 @@ class CruiseDriver:
         reach = max(40.0, self.lookahead_s * max(v, self.v0))
         lead = {k: _leader_speed(near, k, v, half, reach) for k in (0, 1)}
         if lane == 0:
-            slow = lead[0] is not None and lead[0] < min(self.v0, v + 2.0) - self.slower
+            # judged against the desired speed: behind it, the ego drives the leader's
+            slow = lead[0] is not None and lead[0] < self.v0 - self.slower
             better = lead[1] is None or (lead[0] is not None and lead[1] > lead[0] + 2.0)
             return 1 if slow and better else 0
         # passing lane: back when the traveling lane ahead lets it drive its desired speed

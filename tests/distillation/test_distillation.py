@@ -16,7 +16,7 @@ from sumo_rl_drive.a3c.checkpoint import load_policy, read_checkpoint
 from sumo_rl_drive.a3c.config import AgentConfig
 from sumo_rl_drive.a3c.networks import build_models
 from sumo_rl_drive.cli import main
-from sumo_rl_drive.distillation import DistilConfig, _fit, distil_guard
+from sumo_rl_drive.distillation import DistilConfig, _fit, distil
 
 ROOT = Path(__file__).resolve().parents[2]
 SHIPPED = ROOT / "agents" / "highway-a3c.pt"
@@ -87,7 +87,7 @@ def test_one_short_round_writes_a_loadable_checkpoint(highway_dict: dict[str, An
         rounds=1, episodes_per_round=2, starts_per_round=2, start_length_s=1.0, epochs=1,
         length_s=5.0,
     )  # fmt: skip
-    reports = distil_guard(SHIPPED, [scenario, right], out, cfg)  # 5 s and 1 s on each
+    reports = distil(SHIPPED, [scenario, right], out, cfg)  # 5 s and 1 s on each
     assert hashlib.sha256(SHIPPED.read_bytes()).hexdigest() == digest  # source untouched
     assert len(reports) == 1 and reports[0].steps == 2 * 50 + 2 * 10  # all four to the end
     policy, _ = load_policy(out)
@@ -100,3 +100,23 @@ def test_one_short_round_writes_a_loadable_checkpoint(highway_dict: dict[str, An
     assert list(rounds["steps"]) == [reports[0].steps]
     for key, value in source.payload["critic"].items():
         assert torch.equal(ckpt.payload["critic"][key], value)
+
+
+@pytest.mark.sumo
+def test_the_cruise_teacher_labels_every_step_and_drives_the_first_round(tmp_path: Path) -> None:
+    out = tmp_path / "student.pt"
+    cfg = DistilConfig(
+        rounds=2, episodes_per_round=1, starts_per_round=0, epochs=1, length_s=5.0,
+        teacher="cruise", action_noise=0.0,
+    )  # fmt: skip
+    reports = distil(SHIPPED, [ROOT / "routes" / "validation" / "v02-sparse-slow.yaml"], out, cfg)
+    assert [r.override_share for r in reports] == [0.0, 0.0]  # no guard involved
+    # round 0 is the teacher's own driving: 5 s on the road, whatever the student does
+    assert reports[0].steps == 50 and reports[0].collisions == reports[0].offroad == 0
+    assert reports[0].disagreement > 0  # the student is today's policy, not the rule
+    ckpt = read_checkpoint(out)
+    assert ckpt.payload["distilled"]["config"]["teacher"] == "cruise"
+    rounds = pd.read_csv(out.with_suffix(".csv"))
+    assert list(rounds.columns) == [
+        "round", "steps", "override_share", "collisions", "offroad", "loss", "disagreement",
+    ]  # fmt: skip

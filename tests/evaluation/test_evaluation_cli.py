@@ -79,7 +79,7 @@ def header(path: Path) -> str:
 
 
 @pytest.mark.sumo
-@pytest.mark.parametrize("policy", ["keep-lane", "random", "sumo"])
+@pytest.mark.parametrize("policy", ["keep-lane", "cruise", "random", "sumo"])
 def test_evaluate_writes_the_tables(policy: str, work: Path, scenario: Path) -> None:
     res, out = evaluated(policy, work, scenario)
     assert res.returncode == 0, res.stderr

@@ -17,7 +17,7 @@ from helpers import make_toy_env
 from sumo_rl_drive.a3c.bench import bench_learner
 from sumo_rl_drive.a3c.train_config import max_workers
 from sumo_rl_drive.a3c.trainer import TrainConfig
-from sumo_rl_drive.distillation import DistilConfig, distil_guard
+from sumo_rl_drive.distillation import DistilConfig, distil
 from sumo_rl_drive.errors import ConfigError
 from sumo_rl_drive.seeds import MAX_SEED
 
@@ -80,9 +80,9 @@ def test_distil_accepts_the_highest_seed_that_fits(tmp_path: Path) -> None:
     seed check (and stops at the missing scenario, before any round)."""
     cfg = DistilConfig(rounds=2, episodes_per_round=3, starts_per_round=4, seed=MAX_SEED - 13)
     with pytest.raises(ConfigError, match="missing.yaml"):
-        distil_guard(CHECKPOINT, [tmp_path / "missing.yaml"], tmp_path / "x.pt", cfg)
+        distil(CHECKPOINT, [tmp_path / "missing.yaml"], tmp_path / "x.pt", cfg)
     with pytest.raises(ConfigError, match="leads to seed"):
-        distil_guard(
+        distil(
             CHECKPOINT, [tmp_path / "missing.yaml"], tmp_path / "x.pt", DistilConfig(seed=MAX_SEED)
         )
     assert list(tmp_path.iterdir()) == []

@@ -68,6 +68,14 @@ def test_a_slow_leader_with_a_free_passing_lane_is_overtaken(g: Any) -> None:
     assert toward(g, 1, a_y) > 0.5  # it steers over
 
 
+def test_a_slow_leader_it_already_follows_is_overtaken(g: Any) -> None:
+    # behind it at its 70 km/h (the first version compared the leader with its own speed)
+    env = situation(g, STRAIGHT_S, g.lane_centre_d(0), 70 * KMH, (30.0, 0, 70 * KMH))
+    driver = CruiseDriver()
+    driver.accelerations(env)
+    assert driver.target == 1
+
+
 def test_a_leader_a_little_slower_than_wished_is_followed(g: Any) -> None:
     # 103 km/h: the passing lane's lower lane term would cost more than the 7 km/h gain
     env = situation(g, STRAIGHT_S, g.lane_centre_d(0), 103 * KMH, (40.0, 0, 103 * KMH))

@@ -11,6 +11,7 @@ import os
 import sys
 from collections.abc import Callable, Sequence
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 from sumo_rl_drive import cli_parser
 from sumo_rl_drive.builtin import resolve_checkpoint, resolve_scenario
@@ -22,18 +23,35 @@ from sumo_rl_drive.cli_parser import (
 )
 from sumo_rl_drive.errors import SumoRlDriveError
 
+if TYPE_CHECKING:
+    from sumo_rl_drive.sim.network import DrivingSide
+
 
 def _network_build(a: argparse.Namespace) -> int:
-    from sumo_rl_drive.sim.network import DrivingSide, RingSpec, build_network
+    from sumo_rl_drive.sim.network import RingSpec, build_network
 
-    spec = RingSpec(length_m=a.length, radius_m=a.radius)
     sides: tuple[DrivingSide, ...] = ("left", "right") if a.side == "both" else (a.side,)
+    if a.course:
+        return _course_build(Path(a.course), sides, Path(a.out))
+    spec = RingSpec(length_m=a.length, radius_m=a.radius)
     for side in sides:
         out = build_network(spec, side, Path(a.out))
         from sumo_rl_drive.sim.road import RoadGeometry
 
         length = RoadGeometry.from_net_file(out).length
         print(f"{out}: {side}-hand traffic, centreline {length:.2f} m, curve radius {a.radius:g} m")
+    return 0
+
+
+def _course_build(file: Path, sides: tuple[DrivingSide, ...], out_dir: Path) -> int:
+    from sumo_rl_drive.sim.course import build_course, course_summary, load_course
+    from sumo_rl_drive.sim.road import RoadGeometry
+
+    spec = load_course(file)
+    for side in sides:
+        out = build_course(spec, side, out_dir)
+        length = RoadGeometry.from_net_file(out).length
+        print(f"{out}: {side}-hand, centreline {length:.2f} m, {course_summary(spec)}")
     return 0
 
 

@@ -60,6 +60,12 @@ def build_parser(handlers: Mapping[str, Handler]) -> argparse.ArgumentParser:
         help="centreline length [m] (default: %(default)g)",
     )
     nb.add_argument(
+        "--course",
+        metavar="FILE",
+        help="build a circuit from a course file (straights, arcs, S-curves, hairpins; "
+        "docs/circuits.md) instead of the oval ring; --radius and --length do not apply",
+    )
+    nb.add_argument(
         "--side",
         choices=("left", "right", "both"),
         default="both",

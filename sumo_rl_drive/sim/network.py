@@ -76,6 +76,16 @@ def _fmt(x: float) -> str:
     return f"{x:.3f}"
 
 
+def edge_line(eid: str, a: str, b: str, lane_width: float, speed: float, shape: str) -> str:
+    """One two-lane ``<edge>`` of a ring's (or course's) plain XML, ``shape`` "x,y x,y ..."
+    or empty."""
+    shape_attr = f" shape={quoteattr(shape)}" if shape else ""
+    return (
+        f'    <edge id="{eid}" from="{a}" to="{b}" numLanes="2" speed="{speed:.3f}" '
+        f'width="{lane_width:g}" spreadType="center" priority="1"{shape_attr}/>'
+    )
+
+
 def write_sources(spec: RingSpec, out_dir: Path) -> tuple[Path, Path]:
     """Write the ring's plain-XML nodes and edges; returns (nod.xml, edg.xml)."""
     r, s = spec.radius_m, spec.straight_m
@@ -112,14 +122,10 @@ def write_sources(spec: RingSpec, out_dir: Path) -> tuple[Path, Path]:
         for k, (x, y) in nodes.items()
     ]
     atomic_write_text(nod, header + "<nodes>\n" + "\n".join(nod_lines) + "\n</nodes>\n")
-    edge_lines = []
-    for eid, a, b, shape in edges:
-        shape_attr = f" shape={quoteattr(shape)}" if shape else ""
-        edge_lines.append(
-            f'    <edge id="{eid}" from="{a}" to="{b}" numLanes="2" '
-            f'speed="{NETWORK_SPEED_LIMIT:.3f}" width="{spec.lane_width_m:g}" '
-            f'spreadType="center" priority="1"{shape_attr}/>'
-        )
+    edge_lines = [
+        edge_line(eid, a, b, spec.lane_width_m, NETWORK_SPEED_LIMIT, shape or "")
+        for eid, a, b, shape in edges
+    ]
     atomic_write_text(edg, header + "<edges>\n" + "\n".join(edge_lines) + "\n</edges>\n")
     return nod, edg
 
@@ -131,7 +137,16 @@ def build_network(spec: RingSpec, side: DrivingSide, out_dir: Path) -> Path:
     """
     check_output_dir(out_dir, "--out", create=False)
     nod, edg = write_sources(spec, out_dir)
-    out = out_dir / net_filename(spec, side)
+    return run_netconvert(nod, edg, out_dir / net_filename(spec, side), side)
+
+
+def run_netconvert(nod: Path, edg: Path, out: Path, side: DrivingSide) -> Path:
+    """Build ``out`` from plain-XML nodes and edges (written to a temporary file first,
+    so a failed build leaves no half-written network); returns ``out``.
+
+    Raises:
+        SimulationError: netconvert failed (its last message line).
+    """
     tmp = out.with_suffix(".tmp.xml")
     cmd = [
         netconvert_binary(),
@@ -150,7 +165,9 @@ def build_network(spec: RingSpec, side: DrivingSide, out_dir: Path) -> Path:
     if proc.returncode != 0 or not tmp.exists():
         tmp.unlink(missing_ok=True)
         msg = (proc.stderr or proc.stdout).strip().splitlines()
-        raise SimulationError(f"netconvert failed for {out}: {msg[-1] if msg else proc.returncode}")
+        errors = [line for line in msg if line.startswith("Error")]  # the cause, not "Quitting"
+        why = (errors or msg or [str(proc.returncode)])[0 if errors else -1]
+        raise SimulationError(f"netconvert failed for {out}: {why}")
     os.replace(tmp, out)
     return out
 

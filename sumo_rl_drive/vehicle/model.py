@@ -38,7 +38,11 @@ _UPPER_BOUNDS = {
     "max_decel": 30.0,
     "max_jerk": 1000.0,
     "max_speed": 120.0,
+    "friction_mu": 3.0,
 }
+
+G = 9.81
+"""Standard gravity [m/s²]."""
 
 
 @dataclass(frozen=True)
@@ -72,10 +76,17 @@ class VehicleParams:
     """Rate limit of the longitudinal acceleration (actuator lag) [m/s³]."""
     max_speed: float = 70.0
     """Top speed [m/s]."""
+    friction_mu: float | None = None
+    """Tyre-road friction coefficient μ: the friction circle caps the car's total
+    acceleration at ``μ·g`` (longitudinal first, the lateral gets what is left; a car that
+    asks for more slides wide on a larger circle). None: no tyre limit (the highway's
+    default, where the actuator limits bind first); circuits use 1.0 (dry asphalt)."""
 
     def __post_init__(self) -> None:
         for f in fields(self):
             value = getattr(self, f.name)
+            if f.name == "friction_mu" and value is None:
+                continue
             if isinstance(value, bool) or not isinstance(value, (int, float)):
                 raise ConfigError(
                     f"VehicleParams.{f.name}: expected a number, got {type(value).__name__} "
@@ -193,6 +204,16 @@ def _rate_limit(current: float, target: float, max_delta: float) -> tuple[float,
     return current + delta, mean
 
 
+def _grip_limited(kappa: float, v: float, accel: float, grip: float) -> float:
+    """The path curvature the tyres can hold at speed ``v`` while accelerating at
+    ``accel`` (friction circle of radius ``grip`` [m/s²]): ``kappa`` or, if ``v²·kappa``
+    exceeds the lateral grip left, the curvature of that grip (the car slides wide)."""
+    lateral = math.sqrt(max(grip * grip - accel * accel, 0.0))
+    if v * v * abs(kappa) <= lateral:
+        return kappa
+    return math.copysign(lateral / (v * v), kappa)
+
+
 class KinematicBicycle:
     """Kinematic bicycle at the CG with actuator limits.
 
@@ -206,14 +227,16 @@ class KinematicBicycle:
        car stops within the step it travels ``v²/(2·|a|)``). While the speed is held at a
        limit the acceleration state is set to 0 (a stopped car does not keep decelerating);
     3. pose: with the step means of steer and slip angle ``beta`` the CG path has constant
-       curvature ``kappa = sin(beta)/cg_to_rear = cos(beta)·tan(steer)/wheelbase``; the CG
+       curvature ``kappa = sin(beta)/cg_to_rear = cos(beta)·tan(steer)/wheelbase`` (with
+       ``friction_mu``, at most what the grip left after step 2's acceleration holds at
+       the step's mean speed, ``v²·kappa ≤ √((μg)² − a²)``, and ``|a| ≤ μg``); the CG
        moves along that exact arc of length ``s`` (chord ``s·sinc(s·kappa/2)`` at the
        course angle ``yaw + beta + s·kappa/2``) and the heading turns by ``s·kappa``.
 
     With steer and speed constant the step is exact, so a constant-steer circle closes.
     """
 
-    __slots__ = ("params", "_lr", "_ratio", "_max_steer", "_accel_lo", "_accel_hi")
+    __slots__ = ("params", "_lr", "_ratio", "_max_steer", "_accel_lo", "_accel_hi", "_grip")
 
     def __init__(self, params: VehicleParams = VehicleParams()) -> None:
         self.params: VehicleParams = params
@@ -223,6 +246,7 @@ class KinematicBicycle:
         self._max_steer = p.max_steer
         self._accel_lo = -p.max_decel
         self._accel_hi = p.max_accel
+        self._grip = None if p.friction_mu is None else p.friction_mu * G  # [m/s²]
 
     def step(
         self, state: VehicleState, accel_cmd: float, steer_cmd: float, dt: float
@@ -244,6 +268,10 @@ class KinematicBicycle:
         elif accel_cmd < self._accel_lo:
             accel_cmd = self._accel_lo
         accel, accel_mean = _rate_limit(state.accel, accel_cmd, p.max_jerk * dt)
+        grip = self._grip
+        if grip is not None and abs(accel_mean) > grip:  # the tyres' longitudinal share
+            accel_mean = math.copysign(grip, accel_mean)
+            accel = math.copysign(min(abs(accel), grip), accel)
 
         # 2. speed and distance travelled
         v0 = state.speed
@@ -267,7 +295,10 @@ class KinematicBicycle:
         y = state.y
         if dist > 0.0:
             beta = math.atan(self._ratio * math.tan(steer_mean))
-            half_turn = 0.5 * dist * math.sin(beta) / self._lr
+            kappa = math.sin(beta) / self._lr  # the path the wheels ask for [1/m]
+            if grip is not None:
+                kappa = _grip_limited(kappa, 0.5 * (v0 + v1), accel_mean, grip)
+            half_turn = 0.5 * dist * kappa
             if abs(half_turn) > 1e-9:
                 chord = dist * math.sin(half_turn) / half_turn
             else:

@@ -295,10 +295,11 @@ class KinematicBicycle:
         y = state.y
         if dist > 0.0:
             beta = math.atan(self._ratio * math.tan(steer_mean))
-            kappa = math.sin(beta) / self._lr  # the path the wheels ask for [1/m]
-            if grip is not None:
-                kappa = _grip_limited(kappa, 0.5 * (v0 + v1), accel_mean, grip)
-            half_turn = 0.5 * dist * kappa
+            if grip is None:  # (in this order: the recorded rollouts replay to the bit)
+                half_turn = 0.5 * dist * math.sin(beta) / self._lr
+            else:  # the path the wheels ask for, as far as the tyres hold it [1/m]
+                kappa = _grip_limited(math.sin(beta) / self._lr, 0.5 * (v0 + v1), accel_mean, grip)
+                half_turn = 0.5 * dist * kappa
             if abs(half_turn) > 1e-9:
                 chord = dist * math.sin(half_turn) / half_turn
             else:

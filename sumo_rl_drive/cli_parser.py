@@ -346,10 +346,11 @@ def build_parser(handlers: Mapping[str, Handler]) -> argparse.ArgumentParser:
     ev = sub.add_parser("evaluate", help="score a policy or a baseline on a scenario")
     ev.add_argument(
         "--policy",
-        choices=("a3c", "sumo", "keep-lane", "cruise", "random"),
+        choices=("a3c", "sumo", "keep-lane", "cruise", "curve-speed", "random"),
         required=True,
         help="a3c (a checkpoint's policy), sumo (SUMO's driver), keep-lane, cruise (a rule driver "
-        "that overtakes) or random (required)",
+        "that overtakes), curve-speed (circuits: the centreline at the grip's speed profile) "
+        "or random (required)",
     )
     ev.add_argument(
         "--checkpoint",

@@ -226,7 +226,19 @@ class Scenario(_Model):
         description="default seed: a new env's first reset() without a seed is "
         "reset(seed=seed), later unseeded resets continue the RNG; also scenario build's",
     )
+    circuit: bool = Field(
+        False,
+        description="a circuit course (routes/circuits/, the paper's first experiment): "
+        "evaluation reports laps and lap times; no background traffic (densities 0)",
+    )
     source: Path | None = Field(None, exclude=True, description="file it was loaded from")
+
+    @model_validator(mode="after")
+    def _circuit_has_no_traffic(self) -> Scenario:
+        lanes = (self.traffic.traveling, self.traffic.passing)
+        if self.circuit and any(lane.density_range[1] > 0 for lane in lanes):
+            raise ValueError("circuit: true takes no background traffic (density_per_km: 0)")
+        return self
 
     @property
     def network_path(self) -> Path:

@@ -29,6 +29,7 @@ from sumo_rl_drive.env.settings import EgoDriver
 from sumo_rl_drive.errors import ConfigError, SumoRlDriveError
 from sumo_rl_drive.evaluation.metrics import METRIC_COLUMNS, episode_metrics
 from sumo_rl_drive.policies.cruise import CruiseDriver
+from sumo_rl_drive.policies.curve_speed import CurveSpeedDriver
 from sumo_rl_drive.policies.guard import CutInGuard
 from sumo_rl_drive.policies.keep_lane import LaneKeepingDriver
 from sumo_rl_drive.policies.trained import policy_env
@@ -38,7 +39,7 @@ from sumo_rl_drive.seeds import check_seed
 from sumo_rl_drive.sim.cars import CAR_LENGTH_M, centre_of
 from sumo_rl_drive.units import KMH_PER_MS
 
-POLICIES = ("a3c", "sumo", "keep-lane", "cruise", "random")
+POLICIES = ("a3c", "sumo", "keep-lane", "cruise", "curve-speed", "random")
 EVALUATION_COLUMNS = ["policy", "episode", "seed", *METRIC_COLUMNS]
 TRAJECTORY_COLUMNS = [
     "episode",
@@ -75,6 +76,9 @@ def make_actor(
     if policy == "cruise":
         cruise = CruiseDriver()
         return (lambda obs, env: cruise.act(env)), None
+    if policy == "curve-speed":
+        curve_speed = CurveSpeedDriver()
+        return (lambda obs, env: curve_speed.act(env)), None
     if policy == "random":
         rng = np.random.default_rng(seed)
         return (lambda obs, env: rng.uniform(-1.0, 1.0, size=2).astype(np.float32)), None
@@ -142,7 +146,9 @@ def evaluate(
                     row = {"policy": label, "episode": k, "seed": seed + k}
                     half_lengths = (env.params.length + CAR_LENGTH_M) / 2
                     row.update(
-                        episode_metrics(ego, cars, env.dt, env.geometry.length, half_lengths)
+                        episode_metrics(
+                            ego, cars, env.dt, env.geometry.length, half_lengths, sc.circuit
+                        )
                     )
                     ev_log.write(row)
                     rows.append(row)

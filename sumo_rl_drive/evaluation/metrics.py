@@ -40,6 +40,9 @@ METRIC_COLUMNS = [
     "min_headway_s",
     "min_ttc_s",
     "held_up_veh_s",
+    "laps",
+    "best_lap_s",
+    "mean_lap_s",
 ]
 #: The ego counts as "at its lane centre" within this distance in p (0.1 = 0.35 m).
 CENTRE_BAND_P = 0.1
@@ -125,9 +128,12 @@ def episode_metrics(
     dt: float,
     ring_length: float,
     half_lengths: float = CAR_LENGTH_M,
+    circuit: bool = False,
 ) -> dict[str, float]:
     """The metrics of :data:`METRIC_COLUMNS` for one episode (``half_lengths``: half
-    the ego's length plus half a car's [m])."""
+    the ego's length plus half a car's [m]); the lap columns only on a ``circuit``
+    (NaN, and ``laps`` 0, on the highway)."""
+    laps = lap_times(ego, dt, ring_length) if circuit else []
     n = len(ego)
     sim_time = n * dt
     hit = ego["collision"].to_numpy(dtype=bool)
@@ -151,4 +157,26 @@ def episode_metrics(
         "lane_change_gap_m": float(np.mean(gaps)) if gaps else float("nan"),
         "mean_abs_jerk": float(jerk.mean()) if jerk.size else 0.0,
         **safety_margins(ego, cars, ring_length, half_lengths, dt),
+        "laps": len(laps),
+        "best_lap_s": min(laps) if laps else float("nan"),
+        "mean_lap_s": float(np.mean(laps)) if laps else float("nan"),
     }
+
+
+START_LINE_M = 20.0
+"""An episode that starts within this distance past the start line times its first lap
+from its start [m]; otherwise the first lap starts at the first crossing."""
+
+
+def lap_times(ego: pd.DataFrame, dt: float, ring_length: float) -> list[float]:
+    """The times of the complete laps of an episode [s]: from one crossing of the start
+    line (``ring_s`` wrapping to 0; interpolated within the step) to the next."""
+    s = ego["ring_s"].to_numpy(dtype=float)
+    t = ego["t"].to_numpy(dtype=float)
+    if len(s) < 2:
+        return []
+    crossings = [t[0] - dt] if s[0] < START_LINE_M else []  # the row after step 1
+    for i in np.flatnonzero(s[1:] < s[:-1] - ring_length / 2) + 1:
+        before = ring_length - s[i - 1]
+        crossings.append(t[i - 1] + dt * before / (before + s[i]))
+    return np.diff(crossings).tolist()

@@ -25,7 +25,7 @@ DT = 0.1  # [s]
 EVALUATION_HEADER = (
     "policy,episode,seed,sim_time_s,return,collisions,collisions_per_1000s,offroad,"
     "mean_speed_kmh,traveling_lane_share,lane_changes,overtakes,lane_change_gap_m,mean_abs_jerk,"
-    "min_headway_s,min_ttc_s,held_up_veh_s"
+    "min_headway_s,min_ttc_s,held_up_veh_s,laps,best_lap_s,mean_lap_s"
 )
 TRAJECTORY_HEADER = "episode,t,vehicle,is_ego,ring_s,lateral_m,x,y,speed_kmh,lane"
 PNG_MAGIC = b"\x89PNG\r\n\x1a\n"

@@ -1,0 +1,20 @@
+# Circuit course-10 (networks/courses/course-10.yaml; the paper's first experiment): one 12 m track
+# (two 6 m lanes in the ring's layout: p = -1 / +1 at the track edges), no other cars,
+# the circuit reward (250 km/h target), tyres with mu = 1.0 (dry asphalt).
+name: course-10
+circuit: true
+network:
+  file: ../../networks/course-10-lefthand.net.xml
+  driving_side: left
+traffic:
+  traveling: {speed_kmh: 100, density_per_km: 0}
+  passing: {speed_kmh: 150, density_per_km: 0}
+ego:
+  start: {lane: traveling, position_m: 0, speed_kmh: 60}
+  action_scale: {accel_x: 10.0, accel_y: 12.0}
+  vehicle: {friction_mu: 1.0}
+episode:
+  length_s: 300
+  step_length_s: 0.1
+reward: circuit-paper
+seed: 0

@@ -1,0 +1,19 @@
+# The circuit experiment's agent (routes/circuits.yaml; not trained yet): the paper's
+# networks with the road-frame lateral action of agents/a3c-road-frame.yaml (a_y = 0
+# follows the track's curve, the policy learns the line and the speed), trained on the
+# scenario's reward (circuit-paper: 250 km/h target, track position, acceleration bands).
+hidden_sizes: [500, 500]
+variance_offset: 0.04
+initial_variance: 0.09
+gamma: 0.99
+t_max: 40
+lr_actor: 2.0e-4
+lr_critic: 5.0e-4
+rmsprop_alpha: 0.99
+rmsprop_eps: 1.0e-3
+entropy_beta: 1.0e-4
+max_grad_norm: 40.0
+value_loss_coef: 0.5
+checkpoint_every: 20000
+report_every: 5000
+action_frame: road

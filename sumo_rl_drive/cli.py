@@ -166,6 +166,7 @@ def _distil(a: argparse.Namespace) -> int:
         teacher=a.teacher,
         epochs=a.epochs,
         lr=a.lr,
+        lr_final=a.lr_final,
     )
     scenarios = a.scenario or list(DISTIL_SCENARIOS)
     for r in distil(a.checkpoint, scenarios, Path(a.out), cfg):

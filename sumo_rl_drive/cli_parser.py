@@ -329,6 +329,12 @@ def build_parser(handlers: Mapping[str, Handler]) -> argparse.ArgumentParser:
         "--lr", type=float, default=1e-4, metavar="LR", help="Adam's step (default: %(default)s)"
     )
     di.add_argument(
+        "--lr-final",
+        type=float,
+        metavar="LR",
+        help="Adam's step in the last round, geometric from --lr (default: --lr throughout)",
+    )
+    di.add_argument(
         "--seed",
         type=int,
         default=3000,

@@ -56,7 +56,8 @@ class DistilConfig:
     action_noise: float = 0.1  # sigma of the student's exploration while collecting [1]
     epochs: int = 8  # passes over the aggregated data after each round
     batch_size: int = 256
-    lr: float = 1e-4  # Adam
+    lr: float = 1e-4  # Adam, the first round's fit
+    lr_final: float | None = None  # the last round's (geometric in between); None: lr
     override_weight: float = 30.0  # loss weight of the samples the guard relabelled
     # the teacher's guard also blocks an action pushing toward the other lane this hard
     # [m/s²]: the student waits in its lane without moving, where a guard that judges by
@@ -112,8 +113,12 @@ def distil(
             f"distil: --rounds {cfg.rounds} and --episodes {cfg.episodes_per_round} must be"
             f" >= 1, --starts {cfg.starts_per_round} >= 0"
         )
-    if cfg.epochs < 1 or not (math.isfinite(cfg.lr) and 0 < cfg.lr <= 1):
-        raise ConfigError(f"distil: --epochs {cfg.epochs} must be >= 1, --lr {cfg.lr} in (0, 1]")
+    rates = [cfg.lr] if cfg.lr_final is None else [cfg.lr, cfg.lr_final]
+    if cfg.epochs < 1 or not all(math.isfinite(lr) and 0 < lr <= 1 for lr in rates):
+        raise ConfigError(
+            f"distil: --epochs {cfg.epochs} must be >= 1, --lr {cfg.lr} and --lr-final "
+            f"{cfg.lr_final} in (0, 1]"
+        )
     episodes = cfg.rounds * (cfg.episodes_per_round + cfg.starts_per_round)
     check_seed(cfg.seed, "--seed", last=cfg.seed + episodes - 1)
     if not scenarios:
@@ -206,6 +211,8 @@ def _distil(
                             ends[end] += 1
                 finally:
                     env.close()
+        for group in opt.param_groups:
+            group["lr"] = _round_lr(cfg, r)
         loss = _fit(student, data.obs, data.labels, data.weights, opt, cfg, rng)
         steps = len(data.weights) - first
         share = (guard.overrides - overrides) / steps
@@ -214,6 +221,13 @@ def _distil(
             RoundReport(r, steps, share, ends["collision"], ends["offroad"], loss, disagreement)
         )
     return reports, student
+
+
+def _round_lr(cfg: DistilConfig, r: int) -> float:
+    """Adam's step in round ``r``: from ``lr`` to ``lr_final`` geometrically."""
+    if cfg.lr_final is None or cfg.rounds == 1:
+        return cfg.lr
+    return cfg.lr * (cfg.lr_final / cfg.lr) ** (r / (cfg.rounds - 1))
 
 
 Labeller = Callable[[torch.Tensor, HighwayCruiseEnv], tuple[np.ndarray, float]]

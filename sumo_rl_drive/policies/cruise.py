@@ -20,6 +20,9 @@ It is the ``cruise`` policy of ``evaluate`` and ``results run``, and the teacher
 [1] highway-paper's speed and lateral-acceleration terms trade off best near 6 m/s² on a
     120 m curve (0.88 against 0.85 at 5.5); 5.8 leaves a margin under the 6 m/s² action
     scale for the lane keeping's corrections (4 episodes of v14: 1608 against 1572 at 5.5).
+[2] Gaps of 8 m and 0.6 s drive as well (v14: 1608 against 1600) but leave a network
+    that copies the rule (distil --teacher cruise) too little room: its merges back into
+    a dense traveling lane crashed in 9 of 10 episodes of v12.
 """
 
 from __future__ import annotations
@@ -48,8 +51,8 @@ class CruiseDriver:
         slower_kmh: float = 11.0,
         lookahead_s: float = 5.0,  # leaders within this time gap count [s]
         rear_decel: float = 1.5,  # a car behind in the target lane brakes at most this [m/s²]
-        min_gap_m: float = 8.0,  # bumper gap needed ahead and behind in the target lane [m]
-        rear_headway_s: float = 0.6,  # ... plus this time gap at the rear car's speed [s]
+        min_gap_m: float = 10.0,  # bumper gap needed ahead and behind in the target lane [m] [2]
+        rear_headway_s: float = 0.8,  # ... plus this time gap at the rear car's speed [s]
         dt_ahead: float = 0.1,  # the curvature is read this far ahead (steering lag) [s]
         abort_share: float = 0.5,  # a move goes on while gaps are this share of the need
     ) -> None:

@@ -28,8 +28,8 @@ INSTALLED_DATA = PACKAGE_DIR / "data"
 """The installed package's copy of the shipped data (absent in a checkout)."""
 
 SHIPPED_DATA: dict[str, tuple[str, ...]] = {
-    "routes": ("*.yaml", "generalist/*.yaml", "validation/*.yaml"),
-    "networks": ("*.xml",),
+    "routes": ("*.yaml", "generalist/*.yaml", "validation/*.yaml", "circuits/*.yaml"),
+    "networks": ("*.xml", "courses/*.yaml"),
     "agents": ("*.yaml", "*.pt"),
 }
 """What a built package ships: top-level folder -> file patterns (not recursive). The

@@ -63,7 +63,8 @@ def build_parser(handlers: Mapping[str, Handler]) -> argparse.ArgumentParser:
         "--course",
         metavar="FILE",
         help="build a circuit from a course file (straights, arcs, S-curves, hairpins; "
-        "docs/circuits.md) instead of the oval ring; --radius and --length do not apply",
+        "docs/circuits.md) instead of the oval ring; --radius and --length do not apply "
+        "(default: the ring)",
     )
     nb.add_argument(
         "--side",

@@ -120,3 +120,13 @@ def test_the_cruise_teacher_labels_every_step_and_drives_the_first_round(tmp_pat
     assert list(rounds.columns) == [
         "round", "steps", "override_share", "collisions", "offroad", "loss", "disagreement",
     ]  # fmt: skip
+
+
+def test_the_step_falls_geometrically_over_the_rounds() -> None:
+    from sumo_rl_drive.distillation import _round_lr
+
+    cfg = DistilConfig(rounds=5, lr=1e-3, lr_final=1e-5)
+    assert [_round_lr(cfg, r) for r in range(5)] == pytest.approx(
+        [1e-3, 10**-3.5, 1e-4, 10**-4.5, 1e-5]
+    )
+    assert _round_lr(DistilConfig(rounds=5, lr=1e-3), 4) == 1e-3  # no lr_final: constant

@@ -328,3 +328,28 @@ def test_no_cars_hold_nobody_up() -> None:
     m = episode_metrics(make_ego(5), no_cars(), DT, RING)
     assert m["held_up_veh_s"] == 0.0
     assert math.isnan(m["min_headway_s"]) and math.isnan(m["min_ttc_s"])
+
+
+# ---------------------------------------------------------------- laps (circuits)
+def test_laps_are_timed_between_start_line_crossings() -> None:
+    # 20 m/s on a 1770 m ring from the start line: a lap every 88.5 s, 200 s driven
+    n = 2000
+    ego = make_ego(n, ring_s=[(2.0 * (k + 1)) % RING for k in range(n)])
+    m = episode_metrics(ego, no_cars(), DT, RING, circuit=True)
+    assert m["laps"] == 2
+    assert m["best_lap_s"] == pytest.approx(88.5, abs=1e-6)
+    assert m["mean_lap_s"] == pytest.approx(88.5, abs=1e-6)
+
+
+def test_a_start_past_the_line_times_laps_from_the_first_crossing() -> None:
+    n = 2000  # from 900 m: crossings at 43.5 s and 132 s, one complete lap
+    ego = make_ego(n, ring_s=[(900.0 + 2.0 * (k + 1)) % RING for k in range(n)])
+    m = episode_metrics(ego, no_cars(), DT, RING, circuit=True)
+    assert m["laps"] == 1 and m["best_lap_s"] == pytest.approx(88.5, abs=1e-6)
+
+
+def test_the_highway_has_no_lap_times() -> None:
+    n = 2000
+    ego = make_ego(n, ring_s=[(2.0 * (k + 1)) % RING for k in range(n)])
+    m = episode_metrics(ego, no_cars(), DT, RING)
+    assert m["laps"] == 0 and math.isnan(m["best_lap_s"]) and math.isnan(m["mean_lap_s"])

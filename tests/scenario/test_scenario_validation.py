@@ -19,7 +19,9 @@ from helpers import LEFT_NET, RIGHT_NET, ROOT, ROUTES
 from sumo_rl_drive.errors import ConfigError
 from sumo_rl_drive.scenario import LaneTraffic, Scenario, load_scenario, scenario_from_dict
 
-SHIPPED = sorted(p for p in ROUTES.glob("*.yaml") if p.stem != "generalist")  # not a set
+SHIPPED = sorted(
+    p for p in ROUTES.glob("*.yaml") if p.stem not in ("generalist", "circuits")
+)  # sets
 
 
 def write(tmp_path: Path, raw: Any, name: str = "bad.yaml") -> Path:
@@ -443,3 +445,15 @@ def test_cli_build_runs_in_sumo_for_100_s(tmp_path):
     assert int(veh.get("running")) == len(vehicles)  # no vehicle lost after 100 s
     assert int(root.find("safety").get("collisions")) == 0
     assert int(root.find("teleports").get("total")) == 0
+
+
+def test_the_shipped_circuits_load_and_take_no_traffic(highway_dict: dict[str, Any]) -> None:
+    courses = sorted((ROOT / "routes" / "circuits").glob("*.yaml"))
+    assert len(courses) == 11  # ten training courses and the held-out one
+    for path in courses:
+        sc = load_scenario(path)
+        assert sc.circuit and sc.network_path.is_file()
+        assert sc.ego.vehicle_params().friction_mu == 1.0
+    with_cars = {**highway_dict, "circuit": True}
+    with pytest.raises(ConfigError, match="circuit: true takes no background traffic"):
+        scenario_from_dict(with_cars)

@@ -1,4 +1,4 @@
-scenario_file: /tmp/runsrc/routes/generalist.yaml
+scenario_file: /tmp/runsrc3/routes/generalist.yaml
 scenario:
   name: generalist
   members:
@@ -451,7 +451,7 @@ training_reward:
     params:
       tau: 0.5
       alpha: 0.05
-agent_file: /tmp/runsrc/agents/a3c-road-frame.yaml
+agent_file: /tmp/runsrc3/agents/a3c-road-frame.yaml
 evaluation:
   every: 500000
   scenarios:
@@ -843,8 +843,8 @@ train:
   steps: 6000000
   workers: 2
   seed: 15
-  resume: false
-  resumed_from_step: 0
+  resume: true
+  resumed_from_step: 4105571
   init_from: null
   start_method: spawn
   out_dir: /root/runs/generalist-a3c
@@ -859,4 +859,4 @@ versions:
   gymnasium: 1.4.0
   sumo_rl_drive: 0.1.0
   sumolib: 1.28.0
-  source_digest: b7805dc148b11971
+  source_digest: 74c61fab8bba30ca

@@ -41,6 +41,7 @@ PASSING_TRACK_PNG = "passing_track.png"  # `report DIR`: the first overtake's tr
 OVERTAKE_FRAMES_PNG = "overtake_frames.png"  # `report DIR`: frames around it
 WORST_TRACK_PNG = "worst_episode_track.png"  # `report DIR`: the lowest return's last 16 s
 WORST_FRAMES_PNG = "worst_episode_frames.png"  # `report DIR`: frames of its end
+CIRCUIT_LINE_PNG = "circuit_line.png"  # `report DIR` on a circuit: hairpin and S-curve
 
 EVALUATION_OUTPUTS = (
     EVALUATION,

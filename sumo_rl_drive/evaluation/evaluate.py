@@ -160,6 +160,7 @@ def evaluate(
                 "scenario": str(Path(scenario_file).resolve()),
                 "network": str(sc.network_path),
                 "ring_length_m": env.geometry.length,
+                "circuit": sc.circuit,
                 "episodes": episodes,
                 "episode_length_s": sc.episode.length_s,
                 "seed": seed,

@@ -40,6 +40,8 @@ def _evaluation_plots(run_dir: Path) -> list[Path]:
 
     traj = pd.read_csv(run_dir / output_files.TRAJECTORY)
     net_file, ring_length = _network_of(run_dir)
+    if net_file is not None and _is_circuit(run_dir):
+        return _circuit_plots(run_dir, traj, net_file)
     out: list[Path] = []
     track = plot_passing_track(traj, run_dir / output_files.PASSING_TRACK_PNG, ring_length)
     if track:
@@ -85,6 +87,25 @@ def _worst_episode(
         if strip:
             out.append(strip)
     return out
+
+
+def _circuit_plots(run_dir: Path, traj: pd.DataFrame, net_file: Path) -> list[Path]:
+    """The line through the course's hairpin and S-curve, the apex offsets printed."""
+    from sumo_rl_drive.report.circuit_line import plot_circuit_line
+    from sumo_rl_drive.sim.road import road_geometry
+
+    title = f"{run_dir.name}: {net_file.name.removesuffix('.net.xml')}"
+    png, offsets = plot_circuit_line(
+        traj, road_geometry(net_file), run_dir / output_files.CIRCUIT_LINE_PNG, title
+    )
+    for name, offset in offsets.items():
+        print(f"{run_dir}: {name} apex: {offset:+.2f} m from the centreline (+ inside)")
+    return [png] if png else []
+
+
+def _is_circuit(run_dir: Path) -> bool:
+    meta = run_dir / output_files.EVALUATION_META
+    return meta.exists() and read_yaml_mapping(meta, "evaluation record").get("circuit") is True
 
 
 def _network_of(run_dir: Path) -> tuple[Path | None, float]:

@@ -10,6 +10,7 @@ import pytest
 
 from sumo_rl_drive.evaluation.evaluate import evaluate
 from sumo_rl_drive.policies.curve_speed import speed_profile
+from sumo_rl_drive.report.run_report import write_report
 from sumo_rl_drive.vehicle.model import G, VehicleParams
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -40,7 +41,7 @@ def test_less_grip_means_slower_corners() -> None:
 
 
 @pytest.mark.sumo
-def test_it_laps_a_course_on_the_track(tmp_path: Path) -> None:
+def test_it_laps_a_course_on_the_track(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     table = evaluate(
         "curve-speed",
         ROOT / "routes" / "circuits" / "course-03.yaml",
@@ -53,3 +54,7 @@ def test_it_laps_a_course_on_the_track(tmp_path: Path) -> None:
     assert row["offroad"] == 0 and row["sim_time_s"] == pytest.approx(150.0)
     assert row["laps"] >= 1
     assert 40.0 < row["best_lap_s"] < 150.0
+    # report draws the line through the hairpin and the S-curve and prints the apexes
+    assert write_report(tmp_path / "cs") == [tmp_path / "cs" / "circuit_line.png"]
+    printed = capsys.readouterr().out
+    assert "hairpin apex:" in printed and "S-curve apex:" in printed

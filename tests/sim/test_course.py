@@ -119,3 +119,25 @@ def test_network_build_course_writes_a_ring_layout_net(
     assert g.half_width == pytest.approx(6.0)  # two 6 m lanes: a 12 m track
     s, k = g.curvature_table()
     assert 1 / np.abs(k).max() == pytest.approx(15.0, rel=0.1)  # the hairpin
+
+
+def test_the_circuit_figure_finds_the_hairpin_and_the_s_curve() -> None:
+    import pandas as pd
+
+    from sumo_rl_drive.report.circuit_line import apex_offset_m, course_features
+
+    root = Path(__file__).resolve().parents[2]
+    g = RoadGeometry.from_net_file(root / "networks" / "test-course-lefthand.net.xml")
+    features = {f.name: f for f in course_features(g)}
+    assert set(features) == {"hairpin", "S-curve"}
+    hairpin = features["hairpin"]
+    assert 40.0 < hairpin.end - hairpin.start < 60.0  # 15 m radius: 47 m of 180 deg
+    s_table, k_table = g.curvature_table(spacing=1.0)
+    k_apex = float(np.interp(hairpin.apex, s_table, k_table))
+    assert 1 / abs(k_apex) == pytest.approx(15.0, rel=0.05)
+    # a pass 2 m to the left of the centreline: the inside of this left-hand hairpin
+    assert g.curvature(hairpin.apex) > 0
+    s = np.arange(hairpin.start, hairpin.end, 1.0)
+    xy = np.array([g.point_at(float(v), 2.0)[:2] for v in s])
+    passed = pd.DataFrame({"x": xy[:, 0], "y": xy[:, 1]})
+    assert apex_offset_m(g, passed, hairpin) == pytest.approx(2.0, abs=0.05)

@@ -7,9 +7,12 @@ exit code 2.
 from __future__ import annotations
 
 import argparse
+import contextlib
 import os
+import signal
 import sys
-from collections.abc import Callable, Sequence
+import threading
+from collections.abc import Callable, Iterator, Sequence
 from pathlib import Path
 from typing import TYPE_CHECKING
 
@@ -127,23 +130,46 @@ def _bench(a: argparse.Namespace) -> int:
 def _train(a: argparse.Namespace) -> int:
     from sumo_rl_drive.training import EvalOptions, run_training
 
-    return run_training(
-        scenario=a.scenario,
-        agent=a.agent,
-        workers=a.workers,
-        steps=a.steps,
-        out=Path(a.out),
-        seed=a.seed,
-        resume=a.resume,
-        init_from=resolve_checkpoint(a.init_from) if a.init_from else None,
-        progress=not a.no_progress,
-        evaluation=EvalOptions(
-            a.eval_every, tuple(a.eval_scenario or ()), a.eval_episodes, a.eval_seed
-        ),
-        tensorboard=a.tensorboard,
-        backend=a.backend,
-        address=a.address,
-    )
+    with _stoppable():
+        return run_training(
+            scenario=a.scenario,
+            agent=a.agent,
+            workers=a.workers,
+            steps=a.steps,
+            out=Path(a.out),
+            seed=a.seed,
+            resume=a.resume,
+            init_from=resolve_checkpoint(a.init_from) if a.init_from else None,
+            progress=not a.no_progress,
+            evaluation=EvalOptions(
+                a.eval_every, tuple(a.eval_scenario or ()), a.eval_episodes, a.eval_seed
+            ),
+            tensorboard=a.tensorboard,
+            backend=a.backend,
+            address=a.address,
+        )
+
+
+@contextlib.contextmanager
+def _stoppable() -> Iterator[None]:
+    """SIGTERM, and SIGINT even where the shell ignores it (``nohup ... &``), stop the
+    block as Ctrl-C does: a training run then saves its checkpoint on ``kill PID``."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+
+    def interrupt(signum: int, frame: object) -> None:
+        raise KeyboardInterrupt
+
+    old_term = signal.signal(signal.SIGTERM, interrupt)
+    old_int = signal.getsignal(signal.SIGINT)
+    if old_int == signal.SIG_IGN:
+        signal.signal(signal.SIGINT, signal.default_int_handler)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGTERM, old_term)
+        signal.signal(signal.SIGINT, old_int)
 
 
 def _report(a: argparse.Namespace) -> int:
@@ -167,6 +193,7 @@ def _distil(a: argparse.Namespace) -> int:
         epochs=a.epochs,
         lr=a.lr,
         lr_final=a.lr_final,
+        lateral_weight=a.lateral_weight,
     )
     scenarios = a.scenario or list(DISTIL_SCENARIOS)
     for r in distil(a.checkpoint, scenarios, Path(a.out), cfg):

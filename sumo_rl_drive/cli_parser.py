@@ -330,6 +330,13 @@ def build_parser(handlers: Mapping[str, Handler]) -> argparse.ArgumentParser:
         "--lr", type=float, default=1e-4, metavar="LR", help="Adam's step (default: %(default)s)"
     )
     di.add_argument(
+        "--lateral-weight",
+        type=float,
+        default=1.0,
+        metavar="W",
+        help="loss weight of the lateral action against the longitudinal (default: %(default)s)",
+    )
+    di.add_argument(
         "--lr-final",
         type=float,
         metavar="LR",

@@ -73,6 +73,7 @@ class DistilConfig:
     starts_per_round: int = 80
     start_length_s: float = 6.0  # [s]
     teacher: Literal["guard", "cruise"] = "guard"  # see the module docstring
+    lateral_weight: float = 1.0  # loss weight of the lateral action against the longitudinal
 
 
 @dataclass(frozen=True)
@@ -113,6 +114,8 @@ def distil(
             f"distil: --rounds {cfg.rounds} and --episodes {cfg.episodes_per_round} must be"
             f" >= 1, --starts {cfg.starts_per_round} >= 0"
         )
+    if not (math.isfinite(cfg.lateral_weight) and cfg.lateral_weight > 0):
+        raise ConfigError(f"distil: --lateral-weight {cfg.lateral_weight} must be > 0")
     rates = [cfg.lr] if cfg.lr_final is None else [cfg.lr, cfg.lr_final]
     if cfg.epochs < 1 or not all(math.isfinite(lr) and 0 < lr <= 1 for lr in rates):
         raise ConfigError(
@@ -288,6 +291,7 @@ def _fit(
     x = torch.as_tensor(np.asarray(obs), dtype=torch.float32)
     y = torch.as_tensor(np.asarray(labels), dtype=torch.float32)
     w = torch.as_tensor(np.asarray(weights), dtype=torch.float32)
+    axes = torch.tensor([1.0, cfg.lateral_weight])
     total = 0.0
     for _ in range(cfg.epochs):
         order = torch.as_tensor(rng.permutation(len(x)))
@@ -295,7 +299,10 @@ def _fit(
         for i in range(0, len(x), cfg.batch_size):
             idx = order[i : i + cfg.batch_size]
             mean, _ = student(x[idx])
-            loss = (w[idx, None] * (mean - y[idx]) ** 2).sum() / w[idx].sum()
+            squared = (
+                (mean - y[idx]) ** 2 if cfg.lateral_weight == 1.0 else axes * (mean - y[idx]) ** 2
+            )
+            loss = (w[idx, None] * squared).sum() / w[idx].sum()
             opt.zero_grad()
             loss.backward()
             opt.step()

@@ -183,6 +183,7 @@ class EvaluationRunner:
 
 def _ignore_sigint() -> None:
     signal.signal(signal.SIGINT, signal.SIG_IGN)
+    signal.signal(signal.SIGTERM, signal.SIG_DFL)  # terminate() ends it (not the trainer's stop)
 
 
 def _previous(path: Path) -> tuple[int | None, tuple[float, float] | None]:

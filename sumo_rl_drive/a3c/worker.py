@@ -128,6 +128,7 @@ def run_worker(
 ) -> None:
     """Process entry point: train until the budget or the stop flag, then report and exit."""
     signal.signal(signal.SIGINT, signal.SIG_IGN)  # the trainer handles Ctrl-C and stops us
+    signal.signal(signal.SIGTERM, signal.SIG_DFL)  # not the trainer's "stop" (cli: train)
     torch.set_num_threads(1)
     try:
         _train_loop(spec, shared, counter, stop, queue)

@@ -137,6 +137,52 @@ def test_two_trainers_on_one_fresh_folder(tmp_path: Path) -> None:
     assert ckpt.progress.episodes == len(rows)  # the second wrote nothing in between
 
 
+TRAIN_IN_THE_BACKGROUND = """
+import signal, sys
+from pathlib import Path
+signal.signal(signal.SIGINT, signal.SIG_IGN)  # as a shell starts `nohup ... &`
+from helpers import make_toy_env
+from sumo_rl_drive.a3c.config import AgentConfig
+from sumo_rl_drive.a3c.trainer import TrainConfig, train
+from sumo_rl_drive.cli import _stoppable
+agent = AgentConfig(hidden_sizes=(32, 32), report_every=500, checkpoint_every=10**9)
+try:
+    with _stoppable():  # what `sumo-rl-drive train` runs in
+        train(TrainConfig(env_factory=make_toy_env, agent=agent, out_dir=Path(sys.argv[1]),
+                          steps=10**9, workers=1))
+except KeyboardInterrupt:
+    sys.exit(130)
+"""
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("sig", [signal.SIGTERM, signal.SIGINT])
+def test_a_background_run_stops_on_kill_and_saves(tmp_path: Path, sig: int) -> None:
+    out = tmp_path / "run"
+    env = {**os.environ, "PYTHONPATH": os.pathsep.join([str(ROOT / "tests"), *sys.path])}
+    with open(tmp_path / "run.log", "w") as log:
+        proc = subprocess.Popen(
+            [sys.executable, "-c", TRAIN_IN_THE_BACKGROUND, str(out)], env=env, stderr=log
+        )
+        try:
+            deadline = time.monotonic() + 120
+            episodes = out / output_files.EPISODES
+            while not episodes.exists() or len(episodes.read_text().splitlines()) < 3:
+                assert proc.poll() is None, (tmp_path / "run.log").read_text()
+                assert time.monotonic() < deadline
+                time.sleep(0.1)
+            proc.send_signal(sig)  # `kill PID` (or `kill -INT PID`) on a background run
+            assert proc.wait(timeout=120) == 130, (tmp_path / "run.log").read_text()
+        finally:
+            if proc.poll() is None:
+                proc.kill()
+                proc.wait()
+    # no periodic checkpoint was due: this one is the stop's
+    ckpt = read_checkpoint(out / output_files.CHECKPOINT)
+    assert ckpt.progress.episodes == len(pd.read_csv(out / output_files.EPISODES))
+    assert not (out / output_files.LOCK).exists()
+
+
 # --- D: a write that fails mid-run ---------------------------------------------------------
 
 

@@ -156,3 +156,41 @@ def toy_evaluator(
             ends[end] += bool(info[end])
     rate = 1000.0 * ends["collision"] / sim
     return [EvalResult("toy", 3, sum(returns) / 3, ends["collision"], ends["offroad"], rate, 99.0)]
+
+
+def stand_in_env(
+    geometry: Any,
+    s0: float,
+    ego_d: float,
+    speed: float,
+    *others: tuple[float, int, float],
+    drift: float = 0.0,
+) -> Any:
+    """What the rule drivers read of a highway env, without SUMO: the ego at ring position
+    ``s0``, ``ego_d`` off the centreline, heading ``drift`` rad off the road, at
+    ``speed``; other cars as (ring distance from the ego [m], lane, speed), on their lane
+    centres. Actions as in left-hand traffic, vehicle frame, scales 3 and 6 m/s²."""
+    from types import SimpleNamespace
+
+    from sumo_rl_drive.env.observation import surroundings
+    from sumo_rl_drive.sim.bridge import CarState
+    from sumo_rl_drive.vehicle.model import VehicleState
+
+    g, ego_len = geometry, 4.8
+    x, y, h = g.point_at(s0, ego_d)
+    ego = VehicleState(x, y, h + drift, speed)
+    cars = {}
+    for k, (ds, lane, car_speed) in enumerate(others):
+        cx, cy, ch = g.point_at(s0 + ds, g.lane_centre_d(lane))
+        front = (cx + 2.5 * math.cos(ch), cy + 2.5 * math.sin(ch))  # SUMO's front bumper
+        cars[f"c{k}"] = CarState(*front, ch, car_speed, lane)
+    lane = 0 if g.lane_offset(ego_d) < 0 else 1
+    return SimpleNamespace(
+        geometry=g,
+        ego=SimpleNamespace(state=ego),
+        surroundings=surroundings(ego, ego_len, lane, cars),
+        params=SimpleNamespace(length=ego_len),
+        episode_steps=5,
+        action_for=lambda a_x, a_y: (a_x / 3.0, a_y / 6.0),
+        lateral_accel_of=lambda action: float(np.clip(action[1], -1, 1)) * 6.0,
+    )

@@ -5,46 +5,20 @@ from __future__ import annotations
 
 import math
 from pathlib import Path
-from types import SimpleNamespace
 from typing import Any
 
 import pytest
+from helpers import stand_in_env
 
-from sumo_rl_drive.env.observation import surroundings
 from sumo_rl_drive.evaluation.evaluate import evaluate
 from sumo_rl_drive.policies.cruise import CruiseDriver
-from sumo_rl_drive.sim.bridge import CarState
 from sumo_rl_drive.units import MS_PER_KMH
-from sumo_rl_drive.vehicle.model import VehicleState
 
 ROOT = Path(__file__).resolve().parents[2]
-EGO_LEN = 4.8  # [m]
 KMH = MS_PER_KMH
 
 
-def situation(
-    geometry: Any, s0: float, ego_d: float, speed: float, *others: tuple[float, int, float]
-) -> Any:
-    """A stand-in env: the ego at ring position ``s0``, ``ego_d`` off the centreline,
-    along the road at ``speed``; others as (ring distance from the ego [m], lane, speed)."""
-    g = geometry
-    x, y, h = g.point_at(s0, ego_d)
-    ego = VehicleState(x, y, h, speed)
-    cars = {}
-    for k, (ds, lane, car_speed) in enumerate(others):
-        cx, cy, ch = g.point_at(s0 + ds, g.lane_centre_d(lane))
-        cars[f"c{k}"] = CarState(
-            cx + 2.5 * math.cos(ch), cy + 2.5 * math.sin(ch), ch, car_speed, lane
-        )
-    lane = 0 if g.lane_offset(ego_d) < 0 else 1
-    return SimpleNamespace(
-        geometry=g,
-        ego=SimpleNamespace(state=ego),
-        surroundings=surroundings(ego, EGO_LEN, lane, cars),
-        params=SimpleNamespace(length=EGO_LEN),
-        episode_steps=5,
-        action_for=lambda a_x, a_y: (a_x / 3.0, a_y / 6.0),  # left-hand, vehicle frame
-    )
+situation = stand_in_env
 
 
 STRAIGHT_S = 100.0  # on the south straight; the next curve (R 200 m) starts ~160 m ahead

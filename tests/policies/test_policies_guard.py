@@ -3,17 +3,14 @@
 from __future__ import annotations
 
 import math
-from types import SimpleNamespace
 from typing import Any
 
 import gymnasium
 import numpy as np
 import pytest
+from helpers import stand_in_env
 
-from sumo_rl_drive.env.observation import surroundings
 from sumo_rl_drive.policies.guard import CutInGuard, GuardedTraining
-from sumo_rl_drive.sim.bridge import CarState
-from sumo_rl_drive.vehicle.model import VehicleState
 
 EGO_LEN = 4.8  # [m]
 SPEED = 30.0  # ego speed [m/s]
@@ -23,23 +20,8 @@ POLICY_ACTION = np.array([0.5, -0.8], dtype=np.float32)  # accelerate, steer to 
 def situation(geometry: Any, ego_d: float, drift: float, *others: tuple[float, int, float]) -> Any:
     """A stand-in env on the south straight: the ego ``ego_d`` off the centreline, heading
     ``drift`` rad off the road; others as (ring distance from the ego [m], lane, speed)."""
-    g = geometry
-    s0 = g.project(100.0, -198.25).s
-    x, y, h = g.point_at(s0, ego_d)
-    ego = VehicleState(x, y, h + drift, SPEED)
-    cars = {}
-    for k, (ds, lane, speed) in enumerate(others):
-        cx, cy, ch = g.point_at(s0 + ds, g.lane_centre_d(lane))
-        cars[f"c{k}"] = CarState(cx + 2.5 * math.cos(ch), cy + 2.5 * math.sin(ch), ch, speed, lane)
-    lane = 0 if g.lane_offset(ego_d) < 0 else 1
-    return SimpleNamespace(
-        geometry=g,
-        ego=SimpleNamespace(state=ego),
-        surroundings=surroundings(ego, EGO_LEN, lane, cars),
-        params=SimpleNamespace(length=EGO_LEN),
-        action_for=lambda a_x, a_y: (a_x / 3.0, a_y / 6.0),  # left-hand, vehicle frame
-        lateral_accel_of=lambda action: float(np.clip(action[1], -1, 1)) * 6.0,
-    )
+    s0 = geometry.project(100.0, -198.25).s
+    return stand_in_env(geometry, s0, ego_d, SPEED, *others, drift=drift)
 
 
 @pytest.fixture

@@ -12,7 +12,6 @@ from helpers import stand_in_env
 
 from sumo_rl_drive.policies.guard import CutInGuard, GuardedTraining
 
-EGO_LEN = 4.8  # [m]
 SPEED = 30.0  # ego speed [m/s]
 POLICY_ACTION = np.array([0.5, -0.8], dtype=np.float32)  # accelerate, steer to the right
 

@@ -20,9 +20,10 @@ It is the ``cruise`` policy of ``evaluate`` and ``results run``, and the teacher
 [1] highway-paper's speed and lateral-acceleration terms trade off best near 6 m/s² on a
     120 m curve (0.88 against 0.85 at 5.5); 5.8 leaves a margin under the 6 m/s² action
     scale for the lane keeping's corrections (4 episodes of v14: 1608 against 1572 at 5.5).
-[2] Gaps of 8 m and 0.6 s drive as well (v14: 1608 against 1600) but leave a network
-    that copies the rule (distil --teacher cruise) too little room: its merges back into
-    a dense traveling lane crashed in 9 of 10 episodes of v12.
+[2] Gaps of 8 m and 0.6 s pass more (10 episodes of v10: 1629 against 1152; v14, 4
+    episodes: 1608 against 1600) but leave a network that copies the rule (distil
+    --teacher cruise) too little room: its merges back into a dense traveling lane
+    crashed in 9 of 10 episodes of v12.
 """
 
 from __future__ import annotations

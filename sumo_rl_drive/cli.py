@@ -187,6 +187,8 @@ def _distil(a: argparse.Namespace) -> int:
     cfg = DistilConfig(
         rounds=a.rounds,
         episodes_per_round=a.episodes,
+        length_s=a.length,
+        random_start=a.random_start,
         starts_per_round=a.starts,
         seed=a.seed,
         teacher=a.teacher,

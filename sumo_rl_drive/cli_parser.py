@@ -297,10 +297,10 @@ def build_parser(handlers: Mapping[str, Handler]) -> argparse.ArgumentParser:
     )
     di.add_argument(
         "--teacher",
-        choices=("guard", "cruise"),
+        choices=("guard", "cruise", "curve-speed"),
         default="guard",
-        help="guard: the checkpoint's own policy behind the cut-in guard; cruise: the rule "
-        "driver of evaluate --policy cruise (default: %(default)s)",
+        help="guard: the checkpoint's own policy behind the cut-in guard; cruise, "
+        "curve-speed: the rule drivers of evaluate --policy (default: %(default)s)",
     )
     di.add_argument(
         "--rounds", type=int, default=8, metavar="N", help="DAgger rounds (default: %(default)s)"
@@ -310,7 +310,20 @@ def build_parser(handlers: Mapping[str, Handler]) -> argparse.ArgumentParser:
         type=int,
         default=60,
         metavar="N",
-        help="30 s episodes driven per round (default: %(default)s)",
+        help="episodes of --length driven per round (default: %(default)s)",
+    )
+    di.add_argument(
+        "--length",
+        type=float,
+        default=30.0,
+        metavar="S",
+        help="length of those episodes [s] (default: %(default)s)",
+    )
+    di.add_argument(
+        "--random-start",
+        action="store_true",
+        help="start every episode anywhere on the road, not where the scenario says "
+        "(default: the scenario's start)",
     )
     di.add_argument(
         "--starts",

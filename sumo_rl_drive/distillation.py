@@ -1,12 +1,14 @@
 """Distil a teacher into a trained actor (DAgger), so the network alone drives like it.
 
-Two teachers (``DistilConfig.teacher``):
+Three teachers (``DistilConfig.teacher``):
 
 - ``guard``: the checkpoint's own policy (mean action) behind the :class:`CutInGuard`, so
   the network alone holds back where the guard would have vetoed a cut-in;
 - ``cruise``: the :class:`CruiseDriver` rule driver (curve speeds, overtaking), which
   knows nothing of the checkpoint; its first round is driven by the teacher itself (plus
-  the exploration noise), so the data starts on the roads the student should drive.
+  the exploration noise), so the data starts on the roads the student should drive;
+- ``curve-speed``: the circuits' :class:`CurveSpeedDriver` (centreline at the fastest
+  speed the tyres allow), likewise driving the first round.
 
 The student starts as a copy of the checkpoint's actor. Each round the student drives (its
 mean action plus a little Gaussian noise, no guard), every visited observation is labelled
@@ -39,6 +41,7 @@ from sumo_rl_drive.builtin import resolve_checkpoint, resolve_scenario
 from sumo_rl_drive.env.highway import HighwayCruiseEnv
 from sumo_rl_drive.errors import ConfigError
 from sumo_rl_drive.policies.cruise import CruiseDriver
+from sumo_rl_drive.policies.curve_speed import CurveSpeedDriver
 from sumo_rl_drive.policies.guard import CutInGuard
 from sumo_rl_drive.policies.trained import policy_env
 from sumo_rl_drive.scenario import Scenario
@@ -72,7 +75,10 @@ class DistilConfig:
     # are one state in 300 of a long episode
     starts_per_round: int = 80
     start_length_s: float = 6.0  # [s]
-    teacher: Literal["guard", "cruise"] = "guard"  # see the module docstring
+    teacher: Literal["guard", "cruise", "curve-speed"] = "guard"  # the module docstring
+    # every episode starts anywhere on the road (ego.start.position_m: random), so that a
+    # course's every curve is driven, not only those after its start line
+    random_start: bool = False
     lateral_weight: float = 1.0  # loss weight of the lateral action against the longitudinal
 
 
@@ -114,6 +120,8 @@ def distil(
             f"distil: --rounds {cfg.rounds} and --episodes {cfg.episodes_per_round} must be"
             f" >= 1, --starts {cfg.starts_per_round} >= 0"
         )
+    if not (math.isfinite(cfg.length_s) and cfg.length_s > 0):
+        raise ConfigError(f"distil: --length {cfg.length_s} must be > 0 s")
     if not (math.isfinite(cfg.lateral_weight) and cfg.lateral_weight > 0):
         raise ConfigError(f"distil: --lateral-weight {cfg.lateral_weight} must be > 0")
     rates = [cfg.lr] if cfg.lr_final is None else [cfg.lr, cfg.lr_final]
@@ -172,12 +180,13 @@ def _distil(
     teacher.eval()
     student = copy.deepcopy(teacher)
     guard = CutInGuard(gate_s=cfg.gate_s, anticipate_mps2=cfg.anticipate_mps2)
-    cruise = CruiseDriver()
+    rule = {"cruise": CruiseDriver, "curve-speed": CurveSpeedDriver}.get(cfg.teacher)
+    driver = rule() if rule is not None else None
 
     def label(obs: torch.Tensor, env: HighwayCruiseEnv) -> tuple[np.ndarray, float]:
         """The teacher's action for this state and the sample's loss weight."""
-        if cfg.teacher == "cruise":
-            return cruise.act(env), 1.0
+        if driver is not None:
+            return driver.act(env), 1.0
         with torch.no_grad():
             wanted = teacher(obs)[0].numpy()
         before = guard.overrides
@@ -192,7 +201,7 @@ def _distil(
     reports = []
     for r in range(cfg.rounds):
         first, overrides = len(data.weights), guard.overrides
-        teacher_drives = cfg.teacher == "cruise" and r == 0
+        teacher_drives = driver is not None and r == 0
         ends = {"collision": 0, "offroad": 0}
         gaps: list[float] = []
         batches = (  # (episode length, the round's first seed, count)
@@ -204,7 +213,8 @@ def _distil(
                 seeds = range(first_seed + j, first_seed + count, n)  # k-th: scenario k % n
                 if not seeds:
                     continue
-                env = policy_env(ckpt, scenario.with_length(length_s))
+                driven = scenario.with_random_start() if cfg.random_start else scenario
+                env = policy_env(ckpt, driven.with_length(length_s))
                 try:
                     for seed in seeds:
                         end = _drive(

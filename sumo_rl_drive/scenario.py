@@ -259,6 +259,13 @@ class Scenario(_Model):
         episode = self.episode.model_copy(update={"length_s": length_s})
         return self.model_copy(update={"episode": episode})
 
+    def with_random_start(self) -> Scenario:
+        """The same scenario with the ego starting anywhere on the ring (``position_m:
+        random``), in the same lane and at the same speed."""
+        start = self.ego.start.model_copy(update={"position_m": "random"})
+        ego = self.ego.model_copy(update={"start": start})
+        return self.model_copy(update={"ego": ego})
+
 
 def load_scenario(path: str | Path) -> Scenario:
     """Load and validate a scenario file; :class:`ConfigError` on any problem."""

@@ -53,6 +53,7 @@ def test_overrides_weigh_more_where_labels_disagree() -> None:
         (["--rounds", "0"], "--rounds 0"),
         (["--episodes", "-1"], "--episodes -1"),
         (["--starts", "-2"], "--starts -2"),
+        (["--length", "0"], "--length 0"),
     ],
 )
 def test_bad_counts_stop_with_one_line(
@@ -120,6 +121,20 @@ def test_the_cruise_teacher_labels_every_step_and_drives_the_first_round(tmp_pat
     assert list(rounds.columns) == [
         "round", "steps", "override_share", "collisions", "offroad", "loss", "disagreement",
     ]  # fmt: skip
+
+
+@pytest.mark.sumo
+def test_the_curve_speed_teacher_drives_a_circuit_from_random_starts(tmp_path: Path) -> None:
+    out = tmp_path / "student.pt"
+    cfg = DistilConfig(
+        rounds=1, episodes_per_round=2, starts_per_round=0, epochs=1, length_s=8.0,
+        teacher="curve-speed", random_start=True, action_noise=0.0,
+    )  # fmt: skip
+    reports = distil(SHIPPED, [ROOT / "routes" / "circuits" / "test-course.yaml"], out, cfg)
+    # round 0 is the baseline's own driving: on the track to the end, wherever it started
+    assert reports[0].steps == 2 * 80 and reports[0].offroad == reports[0].collisions == 0
+    config = read_checkpoint(out).payload["distilled"]["config"]
+    assert config["teacher"] == "curve-speed" and config["random_start"] is True
 
 
 def test_the_step_falls_geometrically_over_the_rounds() -> None:

@@ -457,3 +457,11 @@ def test_the_shipped_circuits_load_and_take_no_traffic(highway_dict: dict[str, A
     with_cars = {**highway_dict, "circuit": True}
     with pytest.raises(ConfigError, match="circuit: true takes no background traffic"):
         scenario_from_dict(with_cars)
+
+
+def test_with_random_start_moves_only_the_start_position():
+    circuit = load_scenario(ROOT / "routes" / "circuits" / "test-course.yaml")
+    moved = circuit.with_random_start()
+    assert circuit.ego.start.position_m == 0 and moved.ego.start.position_m == "random"
+    assert moved.ego.start.model_copy(update={"position_m": 0}) == circuit.ego.start
+    assert moved.model_copy(update={"ego": circuit.ego}) == circuit

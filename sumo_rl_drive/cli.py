@@ -198,7 +198,7 @@ def _distil(a: argparse.Namespace) -> int:
         lateral_weight=a.lateral_weight,
     )
     scenarios = a.scenario or list(DISTIL_SCENARIOS)
-    for r in distil(a.checkpoint, scenarios, Path(a.out), cfg):
+    for r in distil(a.checkpoint, scenarios, Path(a.out), cfg, agent=a.agent):
         print(
             f"round {r.round}: {r.steps} steps, guard relabelled {r.override_share:.2%}, "
             f"{r.collisions} collisions, {r.offroad} off-road, loss {r.loss:.4f}, "

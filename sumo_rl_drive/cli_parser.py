@@ -282,11 +282,17 @@ def build_parser(handlers: Mapping[str, Handler]) -> argparse.ArgumentParser:
     di = sub.add_parser(
         "distil", help="teach a checkpoint's actor a teacher's driving (DAgger, see --teacher)"
     )
-    di.add_argument(
+    start = di.add_mutually_exclusive_group(required=True)
+    start.add_argument(
         "--checkpoint",
-        required=True,
         metavar="FILE|NAME",
-        help=f"the A3C checkpoint to start from: {CHECKPOINT_HELP} (required)",
+        help=f"the A3C checkpoint to start from: {CHECKPOINT_HELP}",
+    )
+    start.add_argument(
+        "--agent",
+        metavar="FILE|NAME",
+        help="or an agent file (or a shipped agent's name): its fresh networks, seeded by "
+        "--seed, with --teacher cruise or curve-speed (one of the two is required)",
     )
     di.add_argument(
         "--scenario",

@@ -10,7 +10,8 @@ Three teachers (``DistilConfig.teacher``):
 - ``curve-speed``: the circuits' :class:`CurveSpeedDriver` (centreline at the fastest
   speed the tyres allow), likewise driving the first round.
 
-The student starts as a copy of the checkpoint's actor. Each round the student drives (its
+The student starts as a copy of the checkpoint's actor (or as an agent file's fresh
+networks, with a rule teacher). Each round the student drives (its
 mean action plus a little Gaussian noise, no guard), every visited observation is labelled
 with the teacher's action in that state, and the student's mean is regressed onto all
 labels collected so far. With ``guard`` only states where the guard would override change
@@ -34,11 +35,13 @@ import pandas as pd
 import torch
 
 from sumo_rl_drive import output_files
-from sumo_rl_drive.a3c.checkpoint import Checkpoint, read_checkpoint, seal
+from sumo_rl_drive.a3c.checkpoint import Checkpoint, fresh_checkpoint, read_checkpoint, seal
+from sumo_rl_drive.a3c.config import load_agent
 from sumo_rl_drive.a3c.networks import Actor, build_models
 from sumo_rl_drive.atomic import atomic_open, atomic_write_text
-from sumo_rl_drive.builtin import resolve_checkpoint, resolve_scenario
+from sumo_rl_drive.builtin import resolve_agent, resolve_checkpoint, resolve_scenario
 from sumo_rl_drive.env.highway import HighwayCruiseEnv
+from sumo_rl_drive.env.observation import OBS_SIZE
 from sumo_rl_drive.errors import ConfigError
 from sumo_rl_drive.policies.cruise import CruiseDriver
 from sumo_rl_drive.policies.curve_speed import CurveSpeedDriver
@@ -96,13 +99,17 @@ class RoundReport:
 
 
 def distil(
-    checkpoint: str | Path,
+    checkpoint: str | Path | None,
     scenarios: Sequence[str | Path],
     out: Path,
     cfg: DistilConfig = DistilConfig(),
+    agent: str | Path | None = None,
 ) -> list[RoundReport]:
     """Write ``out``: the checkpoint with its actor replaced by the distilled student, and
-    one row per round in ``out`` with the suffix ``.csv``. Each round's episodes are
+    one row per round in ``out`` with the suffix ``.csv``. Instead of a checkpoint, an
+    ``agent`` file: the student starts as its fresh networks (initialised from
+    ``cfg.seed``), and ``out`` is a step-0 checkpoint of that agent (only with a rule
+    teacher: the guard's teacher is the checkpoint's policy). Each round's episodes are
     shared out over ``scenarios`` in turn (a set file stands for its members; driven
     with the checkpoint's action frame, ``cfg.length_s`` long, then
     ``cfg.starts_per_round`` of ``cfg.start_length_s``);
@@ -113,8 +120,17 @@ def distil(
         ConfigError: bad counts, a seed outside :data:`~sumo_rl_drive.seeds.MAX_SEED` (also
             the last one, ``cfg.seed + rounds * (episodes + starts) - 1``), no scenario,
             ``out`` (or its ``.csv``) cannot be written or is the checkpoint itself.
+            Also: both or neither of ``checkpoint`` and ``agent``, the guard teacher with
+            an agent, an agent file that does not load.
         CheckpointError: the checkpoint cannot be read.
     """
+    if (checkpoint is None) == (agent is None):
+        raise ConfigError("distil: give --checkpoint or --agent (one of them)")
+    if agent is not None and cfg.teacher == "guard":
+        raise ConfigError(
+            "distil: --agent needs a rule teacher (--teacher cruise or curve-speed); the "
+            "guard's teacher is a checkpoint's policy"
+        )
     if cfg.rounds < 1 or cfg.episodes_per_round < 1 or cfg.starts_per_round < 0:
         raise ConfigError(
             f"distil: --rounds {cfg.rounds} and --episodes {cfg.episodes_per_round} must be"
@@ -134,20 +150,34 @@ def distil(
     check_seed(cfg.seed, "--seed", last=cfg.seed + episodes - 1)
     if not scenarios:
         raise ConfigError("distil: give at least one --scenario")
-    checkpoint = resolve_checkpoint(checkpoint)
+    if checkpoint is not None:
+        source = resolve_checkpoint(checkpoint)
+    else:
+        assert agent is not None  # one of the two, checked above
+        source = resolve_agent(agent)
+    what = "the checkpoint" if checkpoint is not None else "the agent file"
     scenarios = [resolve_scenario(sc) for sc in scenarios]
     rounds_csv = output_files.distil_rounds(out)
-    if out.resolve() == Path(checkpoint).resolve():
-        raise ConfigError(f"distil: --out {out} would overwrite the checkpoint it starts from")
-    if rounds_csv.resolve() in (out.resolve(), Path(checkpoint).resolve()):
+    if out.resolve() == Path(source).resolve():
+        raise ConfigError(f"distil: --out {out} would overwrite {what} it starts from")
+    if rounds_csv.resolve() in (out.resolve(), Path(source).resolve()):
         raise ConfigError(
             f"distil: --out {out}: its rounds go to {rounds_csv}, which would overwrite "
-            f"{'it' if rounds_csv.resolve() == out.resolve() else 'the checkpoint'}; "
+            f"{'it' if rounds_csv.resolve() == out.resolve() else what}; "
             "name the output F.pt"
         )
     output_files.check_output_file(out, "--out")
     output_files.check_output_file(rounds_csv, "--out")
-    ckpt = read_checkpoint(checkpoint)
+    if checkpoint is not None:
+        ckpt = read_checkpoint(source)
+    else:
+        fresh = load_agent(source)
+        if fresh.obs_normalization:
+            raise ConfigError(
+                f"distil: --agent {source}: obs_normalization is not supported from fresh "
+                "networks (the student's statistics would stay empty); start from a checkpoint"
+            )
+        ckpt = fresh_checkpoint(fresh, OBS_SIZE, 2, cfg.seed)  # actions (a_x, a_y)
     loaded = [m for sc in scenarios for m in as_set(load_scenario_or_set(sc)).members]
     threads = torch.get_num_threads()
     torch.set_num_threads(1)  # one core per process, as the workers; faster for one sample
@@ -158,8 +188,8 @@ def distil(
     payload = dict(ckpt.payload)
     payload["actor"] = {k: v.detach().clone() for k, v in student.state_dict().items()}
     payload["distilled"] = {
-        "from": str(checkpoint),
-        "from_sha256": hashlib.sha256(Path(checkpoint).read_bytes()).hexdigest(),
+        "from": str(source),  # the checkpoint, or the agent file of fresh networks
+        "from_sha256": hashlib.sha256(Path(source).read_bytes()).hexdigest(),
         "scenarios": [str(Path(sc).resolve()) for sc in scenarios],
         "config": asdict(cfg),
         "rounds": [asdict(rep) for rep in reports],

@@ -33,7 +33,7 @@ import torch
 
 from sumo_rl_drive.a3c.config import AgentConfig, agent_from_dict
 from sumo_rl_drive.a3c.networks import Actor, build_models
-from sumo_rl_drive.a3c.shared_models import SharedModels
+from sumo_rl_drive.a3c.shared_models import SharedModels, build_shared_models
 from sumo_rl_drive.atomic import atomic_open
 from sumo_rl_drive.env.settings import ActionFrame
 from sumo_rl_drive.errors import CheckpointError, ConfigError, TrainingError
@@ -143,6 +143,15 @@ def checkpoint_payload(
     }
     seal(payload)
     return payload
+
+
+def fresh_checkpoint(agent: AgentConfig, obs_size: int, action_size: int, seed: int) -> Checkpoint:
+    """What a new run of ``agent`` starts from, as a checkpoint: the networks initialised
+    from ``seed``, fresh optimizer statistics, step 0 (never written to a file)."""
+    shared = build_shared_models(agent, obs_size, action_size, seed)
+    payload = checkpoint_payload(shared, agent, obs_size, action_size, Progress(), seed, ())
+    assert payload is not None  # fresh weights are finite
+    return Checkpoint(agent, obs_size, action_size, Progress(), seed, (), payload, Path("<fresh>"))
 
 
 def models_state(shared: SharedModels) -> dict[str, Any]:

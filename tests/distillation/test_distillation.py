@@ -12,8 +12,8 @@ import pytest
 import torch
 import yaml
 
-from sumo_rl_drive.a3c.checkpoint import load_policy, read_checkpoint
-from sumo_rl_drive.a3c.config import AgentConfig
+from sumo_rl_drive.a3c.checkpoint import fresh_checkpoint, load_policy, read_checkpoint
+from sumo_rl_drive.a3c.config import AgentConfig, load_agent
 from sumo_rl_drive.a3c.networks import build_models
 from sumo_rl_drive.cli import main
 from sumo_rl_drive.distillation import DistilConfig, _fit, distil
@@ -130,11 +130,54 @@ def test_the_curve_speed_teacher_drives_a_circuit_from_random_starts(tmp_path: P
         rounds=1, episodes_per_round=2, starts_per_round=0, epochs=1, length_s=8.0,
         teacher="curve-speed", random_start=True, action_noise=0.0,
     )  # fmt: skip
-    reports = distil(SHIPPED, [ROOT / "routes" / "circuits" / "test-course.yaml"], out, cfg)
+    agent = ROOT / "agents" / "a3c-circuit.yaml"
+    course = ROOT / "routes" / "circuits" / "test-course.yaml"
+    reports = distil(None, [course], out, cfg, agent=agent)  # from fresh networks
     # round 0 is the baseline's own driving: on the track to the end, wherever it started
     assert reports[0].steps == 2 * 80 and reports[0].offroad == reports[0].collisions == 0
-    config = read_checkpoint(out).payload["distilled"]["config"]
+    ckpt = read_checkpoint(out)
+    config = ckpt.payload["distilled"]["config"]
     assert config["teacher"] == "curve-speed" and config["random_start"] is True
+    assert ckpt.agent == load_agent(agent) and ckpt.progress.global_step == 0
+    assert ckpt.payload["distilled"]["from"] == str(agent)
+    fresh = fresh_checkpoint(ckpt.agent, ckpt.obs_size, ckpt.action_size, cfg.seed)
+    for key, value in fresh.payload["critic"].items():  # only the actor was fitted
+        assert torch.equal(ckpt.payload["critic"][key], value)
+    assert any(
+        not torch.equal(ckpt.payload["actor"][k], v) for k, v in fresh.payload["actor"].items()
+    )
+
+
+@pytest.mark.parametrize(
+    ("extra", "says"),
+    [
+        (["--agent", "a3c-circuit"], "needs a rule teacher"),  # the guard's teacher
+        (["--agent", "a3c-circuit", "--teacher", "cruise", "--checkpoint", str(SHIPPED)],
+         "not allowed with argument"),
+    ],
+)  # fmt: skip
+def test_an_agent_file_needs_a_rule_teacher_and_no_checkpoint(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str], extra: list[str], says: str
+) -> None:
+    out = tmp_path / "x.pt"
+    try:
+        code = main(["distil", "--out", str(out), *extra])
+    except SystemExit as exc:  # argparse's own refusal
+        code = int(exc.code or 0)
+    assert code == 2 and says in capsys.readouterr().err
+    assert not out.exists()
+
+
+def test_an_agent_with_observation_statistics_is_refused(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    agent = tmp_path / "agent.yaml"
+    agent.write_text("obs_normalization: true\n", encoding="utf-8")
+    out = tmp_path / "x.pt"
+    code = main(["distil", "--agent", str(agent), "--teacher", "cruise", "--out", str(out)])
+    err = capsys.readouterr().err
+    assert code == 2 and "obs_normalization" in err and err.count("\n") == 1
+    assert not out.exists()
 
 
 def test_the_step_falls_geometrically_over_the_rounds() -> None:

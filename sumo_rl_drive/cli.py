@@ -19,8 +19,8 @@ from typing import TYPE_CHECKING
 from sumo_rl_drive import cli_parser
 from sumo_rl_drive.builtin import resolve_checkpoint, resolve_scenario
 from sumo_rl_drive.cli_parser import (
+    DEFAULT_POLICIES,
     DISTIL_SCENARIOS,
-    RESULT_POLICIES,
     RESULT_SCENARIOS,
     Handler,
 )
@@ -226,7 +226,7 @@ def _results_run(a: argparse.Namespace) -> int:
         out,
         a.checkpoint,
         scenarios=a.scenario or list(RESULT_SCENARIOS),
-        policies=a.policy or list(RESULT_POLICIES),
+        policies=a.policy or list(DEFAULT_POLICIES),
         episodes=a.episodes,
         seed=a.seed,
         length_s=a.length_s,
@@ -238,10 +238,12 @@ def _results_run(a: argparse.Namespace) -> int:
 
 
 def _results_table(a: argparse.Namespace) -> int:
-    from sumo_rl_drive.evaluation.results import grid_table, results_table
+    from sumo_rl_drive.evaluation.results import grid_table, lap_table, results_table
 
     if a.grid is not None:
         print(grid_table(Path(a.dir), a.grid))
+    elif a.laps is not None:
+        print(lap_table(Path(a.dir), a.laps))
     else:
         print(results_table(Path(a.dir)))
     return 0

@@ -22,7 +22,8 @@ RESULT_SCENARIOS = (
     "highway-dense",
     "highway-righthand",
 )  # the evaluation table's (as evaluation/results.py's)
-RESULT_POLICIES = ("a3c", "a3c+guard", "sumo", "keep-lane", "cruise", "random")
+RESULT_POLICIES = ("a3c", "a3c+guard", "sumo", "keep-lane", "cruise", "random", "curve-speed")
+DEFAULT_POLICIES = RESULT_POLICIES[:-1]  # results run's unless told (as results.py's)
 
 SCENARIO_ARG = "FILE|NAME"
 SCENARIO_HELP = "a scenario file, or the name of a shipped one (`scenario list`)"
@@ -472,7 +473,7 @@ def build_parser(handlers: Mapping[str, Handler]) -> argparse.ArgumentParser:
         choices=RESULT_POLICIES,
         metavar="P",
         help=f"policy to evaluate, one of {' '.join(RESULT_POLICIES)}; repeat for several "
-        "(default: all five)",
+        f"(default: {' '.join(DEFAULT_POLICIES)})",
     )
     rr.add_argument(
         "--episodes",
@@ -504,6 +505,14 @@ def build_parser(handlers: Mapping[str, Handler]) -> argparse.ArgumentParser:
         help="one row per scenario and a column per policy folder (these, in order; none "
         "given: all): mean return (episodes ending in a collision / off the road) "
         "(default: the long table, a row per scenario and policy)",
+    )
+    rt.add_argument(
+        "--laps",
+        nargs="*",
+        metavar="FOLDER",
+        help="the circuits' table: one row per course, per policy folder (these, in order; "
+        "none given: all) the best lap [s] (laps driven / episodes off the track) and its "
+        "ratio to the curve-speed folder's (default: the long table)",
     )
     rt.set_defaults(func=handlers["results_table"])
     return p

@@ -10,6 +10,7 @@ by hand beside the run's own show up as their own rows.
 
 from __future__ import annotations
 
+import math
 import re
 from collections.abc import Callable, Sequence
 from pathlib import Path
@@ -27,9 +28,12 @@ RESULT_SCENARIOS = ("highway", "highway-sparse", "highway-dense", "highway-right
 """The evaluation scenarios: shipped names (:mod:`sumo_rl_drive.builtin`), as the CLI's
 defaults."""
 
-RESULT_POLICIES = ("a3c", "a3c+guard", "sumo", "keep-lane", "cruise", "random")
+RESULT_POLICIES = ("a3c", "a3c+guard", "sumo", "keep-lane", "cruise", "random", "curve-speed")
 """The table's policies, in run order: the checkpoint alone and behind the cut-in guard,
-and the three baselines."""
+the highway's baselines and the circuits' (``curve-speed``)."""
+
+DEFAULT_POLICIES = RESULT_POLICIES[:-1]
+"""What ``results run`` evaluates unless told: all but the circuits' baseline."""
 
 GUARD_SUFFIX = "+guard"
 
@@ -62,7 +66,7 @@ def run_results(
     out: Path,
     checkpoint: str | Path | None,
     scenarios: Sequence[str | Path] = RESULT_SCENARIOS,
-    policies: Sequence[str] = RESULT_POLICIES,
+    policies: Sequence[str] = DEFAULT_POLICIES,
     episodes: int = 10,
     seed: int = 1000,
     length_s: float | None = None,
@@ -205,4 +209,49 @@ def grid_table(root: Path, folders: Sequence[str] | None = None) -> str:
     ]
     for scenario, row in sorted(cells.items()):
         lines.append(f"| {scenario} | " + " | ".join(row.get(c, "–") for c in columns) + " |")
+    return "\n".join(lines)
+
+
+BASELINE_LAP = "curve-speed"
+"""The folder :func:`lap_table` compares every other folder's best lap with."""
+
+
+def lap_table(root: Path, folders: Sequence[str] | None = None) -> str:
+    """The circuits' table: one row per scenario, per evaluation folder (``folders``, in
+    this order; default: all, sorted) the best lap over its episodes ``[s]`` with the laps
+    driven and the episodes that left the track, and each folder's best lap over the
+    ``curve-speed`` folder's where both exist (no final newline; ``–``: no such folder,
+    no lap)."""
+    tables = sorted(
+        p for p in root.glob(f"*/*/{output_files.EVALUATION}") if not p.parent.name.startswith(".")
+    )
+    if not tables:
+        raise ConfigError(f"{root}: no evaluations (*/*/{output_files.EVALUATION})")
+    best: dict[str, dict[str, float]] = {}
+    cells: dict[str, dict[str, str]] = {}
+    for table in tables:
+        ev = pd.read_csv(table)
+        if "best_lap_s" not in ev:
+            continue  # written before the lap metrics existed
+        scenario, folder = table.parent.parent.name, table.parent.name
+        lap = float(ev["best_lap_s"].min())
+        off = int((ev["offroad"] > 0).sum())
+        best.setdefault(scenario, {})[folder] = lap
+        lap_s = "–" if math.isnan(lap) else f"{lap:.1f}"
+        cells.setdefault(scenario, {})[folder] = f"{lap_s} ({int(ev['laps'].sum())}/{off})"
+    found = sorted({f for row in cells.values() for f in row})
+    columns = list(folders) if folders else found
+    ratios = [c for c in columns if c != BASELINE_LAP] if BASELINE_LAP in columns else []
+    lines = [
+        "| scenario | " + " | ".join(columns + [f"{c} / {BASELINE_LAP}" for c in ratios]) + " |",
+        "|" + "---|" * (len(columns) + len(ratios) + 1),
+    ]
+    for scenario, row in sorted(cells.items()):
+        laps = best[scenario]
+        base = laps.get(BASELINE_LAP, math.nan)
+        quotients = [laps.get(c, math.nan) / base for c in ratios]
+        shown = [row.get(c, "–") for c in columns] + [
+            "–" if math.isnan(q) else f"{q:.3f}" for q in quotients
+        ]
+        lines.append(f"| {scenario} | " + " | ".join(shown) + " |")
     return "\n".join(lines)

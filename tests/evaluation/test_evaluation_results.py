@@ -199,7 +199,8 @@ def test_two_scenarios_of_one_name_are_refused(
 
 def test_cli_defaults_are_the_tables() -> None:
     assert cli_module.RESULT_SCENARIOS == results.RESULT_SCENARIOS
-    assert cli_module.RESULT_POLICIES == results.RESULT_POLICIES
+    assert cli_module.cli_parser.RESULT_POLICIES == results.RESULT_POLICIES
+    assert cli_module.DEFAULT_POLICIES == results.DEFAULT_POLICIES
 
 
 @pytest.mark.sumo
@@ -266,3 +267,31 @@ def test_grid_table_has_a_row_per_scenario_and_a_column_per_folder(tmp_path: Pat
     assert results.grid_table(tmp_path).splitlines()[0] == "| scenario | a3c-new | sumo |"
     with pytest.raises(ConfigError, match="no evaluations"):
         results.grid_table(tmp_path / "v01" / "sumo")
+
+
+def test_lap_table_gives_each_folders_best_lap_and_its_ratio_to_the_baseline(
+    tmp_path: Path,
+) -> None:
+    def evaluation(folder: Path, best: list[float], laps: list[int], off: list[int]) -> None:
+        folder.mkdir(parents=True)
+        pd.DataFrame({"best_lap_s": best, "laps": laps, "offroad": off}).to_csv(
+            folder / "evaluation.csv", index=False
+        )
+
+    nan = float("nan")
+    evaluation(tmp_path / "course-01" / "curve-speed", [90.0, 92.0], [3, 3], [0, 0])
+    evaluation(tmp_path / "course-01" / "a3c", [99.0, nan], [2, 0], [0, 1])
+    evaluation(tmp_path / "test-course" / "a3c", [nan], [0], [1])
+    assert results.lap_table(tmp_path, ["a3c", "curve-speed"]) == "\n".join(
+        [
+            "| scenario | a3c | curve-speed | a3c / curve-speed |",
+            "|---|---|---|---|",
+            "| course-01 | 99.0 (2/1) | 90.0 (6/0) | 1.100 |",
+            "| test-course | – (0/1) | – | – |",
+        ]
+    )
+    assert results.lap_table(tmp_path).splitlines()[0] == (
+        "| scenario | a3c | curve-speed | a3c / curve-speed |"
+    )
+    with pytest.raises(ConfigError, match="no evaluations"):
+        results.lap_table(tmp_path / "course-01" / "a3c")

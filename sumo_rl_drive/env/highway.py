@@ -22,6 +22,7 @@ from sumo_rl_drive.builtin import DEFAULT_SCENARIO, resolve_scenario
 from sumo_rl_drive.env.observation import (
     OBS_CLIP,
     OBS_SIZE,
+    RAY_ANGLES,
     Surroundings,
     lateral_sign,
     nearest_cars,
@@ -96,6 +97,8 @@ class HighwayCruiseEnv(gym.Env[np.ndarray, np.ndarray]):
         self.render_mode = render_mode
         self.reward_spec = self.scenario.reward_spec()
         self.params = self.scenario.ego.vehicle_params()
+        fan = self.scenario.ego.ray_angles_deg  # members share the ego (scenario_set.py)
+        self._ray_angles = RAY_ANGLES if fan is None else np.deg2rad(np.asarray(fan, float))
         self.ego = EgoVehicle(KinematicBicycle(self.params))
         scale = self.scenario.ego.action_scale
         self.action_scale = np.array([scale.accel_x, scale.accel_y])  # [m/s²]
@@ -219,7 +222,9 @@ class HighwayCruiseEnv(gym.Env[np.ndarray, np.ndarray]):
         ids, xs, ys, rel_speed, _, _ = cars
         near = surroundings_of(cars)
         velocity = state.velocity
-        obs = observation_vector(geometry, state, proj, xs, ys, rel_speed, velocity)
+        obs = observation_vector(
+            geometry, state, proj, xs, ys, rel_speed, velocity, self._ray_angles
+        )
         heading_error = wrap_angle(state.yaw - proj.road_heading)
         collision = snap.sumo_collision or self._overlaps(state, ids, xs, ys, snap)
         lo, hi = lateral_extent(proj.d, heading_error, length, self.params.width)

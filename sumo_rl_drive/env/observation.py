@@ -143,12 +143,14 @@ def observation_vector(
     ys: Sequence[float],
     rel_speed: Sequence[float],
     velocity: tuple[float, float] | None = None,
+    ray_angles: np.ndarray = RAY_ANGLES,
 ) -> np.ndarray:
     """:func:`build_observation` from the observed cars' values as plain floats
-    (``velocity``: ``ego.velocity`` if the caller has it already)."""
+    (``velocity``: ``ego.velocity`` if the caller has it already; ``ray_angles``: the edge
+    rays [rad], ascending and symmetric about 0)."""
     side = 1.0 if geometry.lefthand else -1.0  # lateral_sign(geometry)
     v_x, v_y = ego.velocity if velocity is None else velocity
-    rays = geometry.ray_distance_list(ego.x, ego.y, ego.yaw, RAY_ANGLES, RAY_RANGE_M, s=proj.s)
+    rays = geometry.ray_distance_list(ego.x, ego.y, ego.yaw, ray_angles, RAY_RANGE_M, s=proj.s)
     heading_error = (ego.yaw - proj.road_heading + _PI) % _TWO_PI - _PI  # wrap_angle
     # clipped to ±OBS_CLIP here, in float64, as np.clip would clip the float32 values
     # (rounding to float32 keeps the order, and ±OBS_CLIP is exact), where a value can

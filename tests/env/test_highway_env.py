@@ -321,6 +321,24 @@ def test_action_frame_on_the_east_curve(make, frame):
         assert info["accel_y"] == pytest.approx(v * v / 200.0, rel=0.05)
 
 
+def test_the_ray_fan_is_the_scenarios(make):
+    """The paper's fan written out gives the default observation to the bit; a fan
+    bunched ahead sees farther down the south straight than the paper's ±10° rays."""
+    base = fixed_start(position_m=20.0)
+
+    def first_obs(fan: list[float] | None) -> np.ndarray:
+        ego = base.ego.model_copy(update={"ray_angles_deg": fan})
+        env = make(base.model_copy(update={"ego": ego}))
+        return env.reset(seed=0)[0]
+
+    default = first_obs(None)
+    np.testing.assert_array_equal(first_obs(list(range(-90, 91, 20))), default)
+    ahead = first_obs([-90, -40, -15, -5, -1, 1, 5, 15, 40, 90])
+    np.testing.assert_array_equal(ahead[:4], default[:4])
+    assert ahead[8] > default[8] and ahead[9] > default[9]  # the two middle rays
+    assert ahead[4] == default[4] and ahead[13] == default[13]  # ±90° in both fans
+
+
 def test_unknown_action_frame_is_a_value_error(make):
     with pytest.raises(ValueError, match="action_frame"):
         make(action_frame="world")

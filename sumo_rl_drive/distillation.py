@@ -8,7 +8,9 @@ Three teachers (``DistilConfig.teacher``):
   knows nothing of the checkpoint; its first round is driven by the teacher itself (plus
   the exploration noise), so the data starts on the roads the student should drive;
 - ``curve-speed``: the circuits' :class:`CurveSpeedDriver` (centreline at the fastest
-  speed the tyres allow), likewise driving the first round.
+  speed the tyres allow), likewise driving the first round, as a driver who sees as far
+  as the edge rays: braking at :data:`TEACHER_BRAKING` of the grip, never faster than
+  that brakes to a hairpin within :data:`TEACHER_PREVIEW_M`.
 
 The student starts as a copy of the checkpoint's actor (or as an agent file's fresh
 networks, with a rule teacher). Each round the student drives (its
@@ -41,7 +43,7 @@ from sumo_rl_drive.a3c.networks import Actor, build_models
 from sumo_rl_drive.atomic import atomic_open, atomic_write_text
 from sumo_rl_drive.builtin import resolve_agent, resolve_checkpoint, resolve_scenario
 from sumo_rl_drive.env.highway import HighwayCruiseEnv
-from sumo_rl_drive.env.observation import OBS_SIZE
+from sumo_rl_drive.env.observation import OBS_SIZE, RAY_RANGE_M
 from sumo_rl_drive.errors import ConfigError
 from sumo_rl_drive.policies.cruise import CruiseDriver
 from sumo_rl_drive.policies.curve_speed import CurveSpeedDriver
@@ -50,6 +52,12 @@ from sumo_rl_drive.policies.trained import policy_env
 from sumo_rl_drive.scenario import Scenario
 from sumo_rl_drive.scenario_set import as_set, load_scenario_or_set
 from sumo_rl_drive.seeds import check_seed
+
+TEACHER_BRAKING = 0.85
+"""The curve-speed teacher's braking, share of μg (the baseline's 0.6 needs 290 m from
+250 km/h to a hairpin; this, with the preview's cap, fits in what the rays see)."""
+TEACHER_PREVIEW_M = RAY_RANGE_M - 20.0
+"""How far ahead the curve-speed teacher plans to brake [m]: the rays' reach, less a margin."""
 
 
 @dataclass(frozen=True)
@@ -210,8 +218,13 @@ def _distil(
     teacher.eval()
     student = copy.deepcopy(teacher)
     guard = CutInGuard(gate_s=cfg.gate_s, anticipate_mps2=cfg.anticipate_mps2)
-    rule = {"cruise": CruiseDriver, "curve-speed": CurveSpeedDriver}.get(cfg.teacher)
-    driver = rule() if rule is not None else None
+    rules: dict[str, Callable[[], CruiseDriver | CurveSpeedDriver]] = {
+        "cruise": CruiseDriver,
+        "curve-speed": lambda: CurveSpeedDriver(
+            braking=TEACHER_BRAKING, preview_m=TEACHER_PREVIEW_M
+        ),
+    }
+    driver = rules[cfg.teacher]() if cfg.teacher in rules else None
 
     def label(obs: torch.Tensor, env: HighwayCruiseEnv) -> tuple[np.ndarray, float]:
         """The teacher's action for this state and the sample's loss weight."""

@@ -7,6 +7,11 @@ reaches every curve at its speed, and a forward pass with the traction limit (th
 standard forward-backward pass). The driver tracks the profile a little ahead and
 follows the centreline with curvature feed-forward plus PD. With no ``friction_mu``
 (the highway's cars) it assumes μ = 1.
+
+With ``preview_m`` it drives as a driver who sees only that far ahead may: never faster
+than it can brake from to the tightest curve a course may have (:data:`MIN_RADIUS_M`)
+within ``preview_m``. That is the teacher of ``distil --teacher curve-speed``: the
+policy's edge rays reach 200 m, and a speed it cannot see the end of cannot be learned.
 """
 
 from __future__ import annotations
@@ -17,6 +22,7 @@ import numpy as np
 
 from sumo_rl_drive.env.highway import HighwayCruiseEnv
 from sumo_rl_drive.policies.keep_lane import lateral_speed
+from sumo_rl_drive.sim.course import MIN_RADIUS_M
 from sumo_rl_drive.sim.road import RoadGeometry
 from sumo_rl_drive.vehicle.model import G, VehicleParams
 
@@ -28,14 +34,19 @@ def speed_profile(
     params: VehicleParams,
     lateral: float = 0.9,
     braking: float = 0.6,
+    preview_m: float | None = None,
 ) -> np.ndarray:
     """The fastest speed [m/s] at each of the ring positions ``s`` (evenly spaced round a
     closed course of ``length``) for the curvature there: the share ``lateral`` of the
-    grip for cornering, ``braking`` of it (and the car's limits) for braking ahead."""
+    grip for cornering, ``braking`` of it (and the car's limits) for braking ahead; with
+    ``preview_m``, capped at the speed that brakes to the tightest curve within it."""
     grip = (params.friction_mu or 1.0) * G
-    v = np.minimum(np.sqrt(lateral * grip / np.maximum(np.abs(curvature), 1e-9)), params.max_speed)
-    ds = length / len(s)
     decel = min(braking * grip, params.max_decel)
+    top = params.max_speed
+    if preview_m is not None:
+        top = min(top, math.sqrt(lateral * grip * MIN_RADIUS_M + 2 * decel * preview_m))
+    v = np.minimum(np.sqrt(lateral * grip / np.maximum(np.abs(curvature), 1e-9)), top)
+    ds = length / len(s)
     accel = min(braking * grip, params.max_accel)
     for _ in range(2):  # twice round: the passes wrap across the start line
         for i in range(len(v) - 1, -1, -1):  # backward: brake in time for what follows
@@ -55,8 +66,11 @@ class CurveSpeedDriver:
         kv: float = 2.0,  # speed gain [1/s]
         kp: float = 0.6,  # lateral offset gain [1/s²]
         kd: float = 1.6,  # lateral speed gain [1/s]
+        braking: float = 0.6,  # share of the grip braking ahead for a curve
+        preview_m: float | None = None,  # how far ahead the driver sees (module docstring)
     ) -> None:
         self.preview_s, self.kv, self.kp, self.kd = preview_s, kv, kp, kd
+        self.braking, self.preview_m = braking, preview_m
         self._road: tuple[RoadGeometry, np.ndarray, np.ndarray, np.ndarray] | None = None
 
     def act(self, env: HighwayCruiseEnv) -> np.ndarray:
@@ -84,5 +98,8 @@ class CurveSpeedDriver:
     ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         if self._road is None or self._road[0] is not g:
             s, k = g.curvature_table(spacing=1.0)
-            self._road = (g, s, k, speed_profile(s, k, g.length, params))
+            v = speed_profile(
+                s, k, g.length, params, braking=self.braking, preview_m=self.preview_m
+            )
+            self._road = (g, s, k, v)
         return self._road[1], self._road[2], self._road[3]

@@ -11,6 +11,7 @@ import pytest
 from sumo_rl_drive.evaluation.evaluate import evaluate
 from sumo_rl_drive.policies.curve_speed import speed_profile
 from sumo_rl_drive.report.run_report import write_report
+from sumo_rl_drive.sim.course import MIN_RADIUS_M
 from sumo_rl_drive.vehicle.model import G, VehicleParams
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -38,6 +39,17 @@ def test_less_grip_means_slower_corners() -> None:
     wet = speed_profile(s, k, 500.0, VehicleParams(friction_mu=0.5))
     dry = speed_profile(s, k, 500.0, VehicleParams(friction_mu=1.0))
     np.testing.assert_allclose(dry / wet, math.sqrt(2.0))
+
+
+def test_a_preview_caps_the_speed_at_what_brakes_to_a_hairpin_within_it() -> None:
+    s = np.arange(0.0, 4000.0, 1.0)  # a 3 km straight, then a sweeper of radius 500 m
+    k = np.where(s < 3000.0, 0.0, 1 / 500.0)
+    params = VehicleParams(friction_mu=1.0, max_speed=70.0)
+    blind = speed_profile(s, k, 4000.0, params, braking=0.85)
+    capped = speed_profile(s, k, 4000.0, params, braking=0.85, preview_m=180.0)
+    top = math.sqrt(0.9 * G * MIN_RADIUS_M + 2 * 0.85 * G * 180.0)  # 55.7 m/s, 201 km/h
+    assert blind.max() == pytest.approx(70.0) and capped.max() == pytest.approx(top)
+    np.testing.assert_array_equal(np.minimum(blind, top), capped)  # nothing else changes
 
 
 @pytest.mark.sumo

@@ -1,10 +1,12 @@
-# The circuit experiment's agent (routes/circuits.yaml; not trained yet): the paper's
+# The circuit experiment's agent (routes/circuits.yaml): the paper's
 # networks with the road-frame lateral action of agents/a3c-road-frame.yaml (a_y = 0
 # follows the track's curve, the policy learns the line and the speed), trained on the
 # scenario's reward (circuit-paper: 250 km/h target, track position, acceleration bands).
 hidden_sizes: [500, 500]
-variance_offset: 0.04
-initial_variance: 0.09
+# exploration sigma 0.1 at the start, 0.05 at the floor (the highway's 0.3 / 0.2 sends a
+# car at 200 km/h off a 12 m track within seconds)
+variance_offset: 0.0025
+initial_variance: 0.01
 gamma: 0.99
 t_max: 40
 lr_actor: 2.0e-4

@@ -19,3 +19,7 @@ value_loss_coef: 0.5
 checkpoint_every: 20000
 report_every: 5000
 action_frame: road
+# edge rays bunched ahead: +-1 deg see 200 m down a straight; the paper's fan (-90...+90
+# by 20) sees ~50 m down a 12 m track, too short to brake for a hairpin from speed
+# (docs/circuits.md, Training)
+ray_angles_deg: [-90, -40, -15, -5, -1, 1, 5, 15, 40, 90]

@@ -18,3 +18,4 @@ training_reward: null      # train on the scenario's reward (highway-paper)
 training_guard_penalty: null  # chosen here: no cut-in guard while training
 obs_normalization: false   # chosen here: the env's fixed observation scaling only
 action_frame: vehicle      # the paper's: a_y is the lateral acceleration in the car's frame
+ray_angles_deg: null       # the paper's 10 edge rays, -90...+90 deg by 20 (a list: others)

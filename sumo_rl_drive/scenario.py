@@ -161,28 +161,6 @@ class EgoConfig(_Model):
     vehicle: dict[str, float] = Field(
         default_factory=dict, description="overrides of VehicleParams fields"
     )
-    ray_angles_deg: tuple[float, ...] | None = Field(
-        None,
-        description="the observation's 10 edge rays [deg from straight ahead, + to the "
-        "left]: ascending, symmetric about 0, within ±90; default -90…+90 by 20 (the paper's)",
-    )
-
-    @field_validator("ray_angles_deg")
-    @classmethod
-    def _rays(cls, v: tuple[float, ...] | None) -> tuple[float, ...] | None:
-        from sumo_rl_drive.env.observation import N_RAYS  # (the env imports this module)
-
-        if v is None:
-            return v
-        if len(v) != N_RAYS:
-            raise ValueError(f"must list {N_RAYS} angles (got {len(v)})")
-        if any(not -90 <= a <= 90 for a in v) or any(
-            a >= b for a, b in zip(v[:-1], v[1:], strict=True)
-        ):
-            raise ValueError(f"must ascend strictly within [-90, 90] deg (got {list(v)})")
-        if any(abs(a + b) > 1e-9 for a, b in zip(v, v[::-1], strict=True)):
-            raise ValueError(f"must be symmetric about 0 (got {list(v)})")
-        return v
 
     @field_validator("vehicle")
     @classmethod

@@ -40,7 +40,6 @@ SHARED_FIELDS = {
     "episode.step_length_s": lambda sc: sc.episode.step_length_s,
     "ego.action_scale": lambda sc: sc.ego.action_scale,
     "ego.vehicle": lambda sc: sc.ego.vehicle,
-    "ego.ray_angles_deg": lambda sc: sc.ego.ray_angles_deg,
 }
 
 

@@ -38,6 +38,7 @@ class HighwayEnvFactory:
     scenario: Scenario | ScenarioSet
     reward: str | dict[str, Any] | None = None  # overrides the scenario's reward if set
     action_frame: ActionFrame = "vehicle"  # see sumo_rl_drive.env.settings
+    ray_angles_deg: tuple[float, ...] | None = None  # the observation's fan (AgentConfig)
     guard_penalty: float | None = None  # train behind the cut-in guard if set (AgentConfig)
 
     def __call__(self, seed: int) -> gymnasium.Env[Any, Any]:
@@ -45,7 +46,9 @@ class HighwayEnvFactory:
         sc = self.scenario
         if self.reward is not None:
             sc = sc.with_reward(self.reward)
-        env = HighwayCruiseEnv(sc, action_frame=self.action_frame)
+        env = HighwayCruiseEnv(
+            sc, action_frame=self.action_frame, ray_angles_deg=self.ray_angles_deg
+        )
         if self.guard_penalty is None:
             return env
         from sumo_rl_drive.policies.guard import GuardedTraining
@@ -65,7 +68,10 @@ class EvalOptions:
     seed: int = DEFAULT_EVAL_SEED
 
     def periodic(
-        self, training: Scenario | ScenarioSet, frame: ActionFrame
+        self,
+        training: Scenario | ScenarioSet,
+        frame: ActionFrame,
+        rays: tuple[float, ...] | None = None,
     ) -> PeriodicEvaluation | None:
         """The trainer's evaluation settings, the scenario files loaded (ConfigError)."""
         if self.every < 0:
@@ -81,7 +87,7 @@ class EvalOptions:
         if len(set(names)) < len(names):
             twice = sorted({n for n in names if names.count(n) > 1})
             raise ConfigError(f"--eval-scenario: scenario names given twice: {twice}")
-        evaluator = HighwayEvaluator(scenarios, self.episodes, self.seed, frame)
+        evaluator = HighwayEvaluator(scenarios, self.episodes, self.seed, frame, rays)
         return PeriodicEvaluation(evaluator, self.every)
 
 
@@ -133,7 +139,7 @@ def run_training(
     scenario, agent = resolve_scenario(scenario), resolve_agent(agent)
     sc = load_scenario_or_set(scenario)
     agent_cfg = load_agent(agent)
-    periodic = evaluation.periodic(sc, agent_cfg.action_frame)
+    periodic = evaluation.periodic(sc, agent_cfg.action_frame, agent_cfg.ray_angles_deg)
     run_folder.check_run_folder(out, resume, "--out")  # creates nothing
     if backend == "ray":  # a missing extra or a bad address: before anything is written
         from sumo_rl_drive.a3c.ray_backend import connect
@@ -157,6 +163,7 @@ def run_training(
                 sc,
                 agent_cfg.training_reward,
                 agent_cfg.action_frame,
+                agent_cfg.ray_angles_deg,
                 agent_cfg.training_guard_penalty,
             ),
             agent=agent_cfg,

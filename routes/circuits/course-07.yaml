@@ -13,9 +13,6 @@ ego:
   start: {lane: traveling, position_m: 0, speed_kmh: 60}
   action_scale: {accel_x: 10.0, accel_y: 12.0}
   vehicle: {friction_mu: 1.0}
-  # edge rays bunched ahead: +-1 deg see 200 m down a straight (the paper's 20 deg fan
-  # sees ~50 m, too short to brake for a hairpin from speed; docs/circuits.md)
-  ray_angles_deg: [-90, -40, -15, -5, -1, 1, 5, 15, 40, 90]
 episode:
   length_s: 300
   step_length_s: 0.1

@@ -19,6 +19,7 @@ from sumo_rl_drive.config_files import (
     read_yaml_mapping,
     reject_bool_numbers,
 )
+from sumo_rl_drive.env.observation import ray_fan
 from sumo_rl_drive.env.settings import ActionFrame
 from sumo_rl_drive.errors import ConfigError
 
@@ -125,6 +126,19 @@ class AgentConfig(BaseModel):
         "(the paper's, a_y = 0 drives straight on) or 'road' (a_y = 0 follows the road's "
         "curve). Part of the policy: evaluation builds the env with the checkpoint's frame.",
     )
+    ray_angles_deg: tuple[float, ...] | None = Field(
+        default=None,
+        description="The observation's 10 edge rays [deg from straight ahead, + to the "
+        "left]: ascending, symmetric about 0, within ±90. null = -90…+90 by 20 (the "
+        "paper's). Part of the policy, as action_frame: evaluation builds the env with the "
+        "checkpoint's fan.",
+    )
+
+    @field_validator("ray_angles_deg")
+    @classmethod
+    def _ray_fan(cls, v: tuple[float, ...] | None) -> tuple[float, ...] | None:
+        ray_fan(v)  # ValueError naming what is wrong
+        return v
 
     @model_validator(mode="after")
     def _initial_variance_above_offset(self) -> AgentConfig:

@@ -22,11 +22,11 @@ from sumo_rl_drive.builtin import DEFAULT_SCENARIO, resolve_scenario
 from sumo_rl_drive.env.observation import (
     OBS_CLIP,
     OBS_SIZE,
-    RAY_ANGLES,
     Surroundings,
     lateral_sign,
     nearest_cars,
     observation_vector,
+    ray_fan,
     surroundings_of,
     wrap_angle,
 )
@@ -76,6 +76,7 @@ class HighwayCruiseEnv(gym.Env[np.ndarray, np.ndarray]):
         render_mode: str | None = None,
         ego_driver: EgoDriver = "policy",
         action_frame: ActionFrame = "vehicle",
+        ray_angles_deg: Sequence[float] | None = None,
     ):
         """``ego_driver="sumo"`` lets SUMO's own models drive the ego (the ``sumo``
         baseline): actions are ignored and the step is scored with SUMO's motion.
@@ -83,6 +84,9 @@ class HighwayCruiseEnv(gym.Env[np.ndarray, np.ndarray]):
         ``action_frame``: what the lateral action means (:mod:`sumo_rl_drive.env.settings`;
         ``"road"`` is a curvature feed-forward, as lateral controllers of real cars have).
         ``info["accel_y"]`` and the reward see the total.
+
+        ``ray_angles_deg``: the observation's edge-ray fan [deg, + to the left]
+        (:func:`~sumo_rl_drive.env.observation.ray_fan`; default the paper's -90…+90 by 20).
         """
         self.scenarios = as_set(  # a file, or a shipped name (sumo_rl_drive/builtin.py)
             scenario
@@ -97,8 +101,11 @@ class HighwayCruiseEnv(gym.Env[np.ndarray, np.ndarray]):
         self.render_mode = render_mode
         self.reward_spec = self.scenario.reward_spec()
         self.params = self.scenario.ego.vehicle_params()
-        fan = self.scenario.ego.ray_angles_deg  # members share the ego (scenario_set.py)
-        self._ray_angles = RAY_ANGLES if fan is None else np.deg2rad(np.asarray(fan, float))
+        try:
+            self._ray_angles = ray_fan(ray_angles_deg)
+        except ValueError as exc:
+            raise ValueError(f"ray_angles_deg: {exc}") from None
+        self.ray_angles_deg = None if ray_angles_deg is None else tuple(ray_angles_deg)
         self.ego = EgoVehicle(KinematicBicycle(self.params))
         scale = self.scenario.ego.action_scale
         self.action_scale = np.array([scale.accel_x, scale.accel_y])  # [m/s²]

@@ -36,6 +36,26 @@ from sumo_rl_drive.vehicle.model import VehicleState
 N_RAYS = 10
 RAY_ANGLES = np.deg2rad(np.arange(-90.0, 91.0, 20.0))  # 10 rays [rad]
 RAY_RANGE_M = 200.0
+
+
+def ray_fan(angles_deg: Sequence[float] | None) -> np.ndarray:
+    """The edge rays [rad] of a fan given in degrees (None: :data:`RAY_ANGLES`, the
+    paper's); ValueError unless ``N_RAYS`` angles ascend strictly within ±90° and are
+    symmetric about 0 (so the mirrored order is the other side's fan)."""
+    if angles_deg is None:
+        return RAY_ANGLES
+    v = [float(a) for a in angles_deg]
+    if len(v) != N_RAYS:
+        raise ValueError(f"must list {N_RAYS} angles (got {len(v)})")
+    if any(not -90 <= a <= 90 for a in v) or any(
+        a >= b for a, b in zip(v[:-1], v[1:], strict=True)
+    ):
+        raise ValueError(f"must ascend strictly within [-90, 90] deg (got {v})")
+    if any(abs(a + b) > 1e-9 for a, b in zip(v, v[::-1], strict=True)):
+        raise ValueError(f"must be symmetric about 0 (got {v})")
+    return np.deg2rad(np.asarray(v))
+
+
 N_CARS = 10
 CAR_RANGE_M = 200.0
 OBS_SIZE = 4 + N_RAYS + 4 * N_CARS

@@ -157,6 +157,7 @@ def evaluate(
                 "guard_override_steps": cut_in_guard.overrides if cut_in_guard else None,
                 "checkpoint": str(recorded) if recorded else None,
                 "action_frame": env.action_frame,
+                "ray_angles_deg": list(env.ray_angles_deg) if env.ray_angles_deg else None,
                 "scenario": str(Path(scenario_file).resolve()),
                 "network": str(sc.network_path),
                 "ring_length_m": env.geometry.length,

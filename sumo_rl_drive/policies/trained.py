@@ -14,12 +14,18 @@ from sumo_rl_drive.scenario import Scenario
 def policy_env(
     ckpt: Checkpoint, scenario: str | Path | Scenario, ego_driver: EgoDriver = "policy"
 ) -> HighwayCruiseEnv:
-    """The highway env on ``scenario`` with the env settings ``ckpt`` was trained in.
+    """The highway env on ``scenario`` with the env settings ``ckpt`` was trained in (its
+    action frame and ray fan).
 
     Raises:
         CheckpointError: the checkpoint's networks do not fit this env's spaces.
     """
-    env = HighwayCruiseEnv(scenario, ego_driver=ego_driver, action_frame=ckpt.action_frame)
+    env = HighwayCruiseEnv(
+        scenario,
+        ego_driver=ego_driver,
+        action_frame=ckpt.action_frame,
+        ray_angles_deg=ckpt.agent.ray_angles_deg,
+    )
     obs_shape, action_shape = env.observation_space.shape, env.action_space.shape
     if (obs_shape, action_shape) != ((ckpt.obs_size,), (ckpt.action_size,)):
         env.close()

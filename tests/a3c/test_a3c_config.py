@@ -63,6 +63,17 @@ def test_config_is_frozen() -> None:
         ("learning_rate: 0.1\n", "learning_rate", "allowed: hidden_sizes"),
         ("action_frame: world\n", "action_frame", "'vehicle' or 'road'"),
         ("training_guard_penalty: -1\n", "training_guard_penalty", "greater than or equal to 0"),
+        ("ray_angles_deg: [-90, 0, 90]\n", "ray_angles_deg", "must list 10 angles (got 3)"),
+        (
+            f"ray_angles_deg: {[-90, -70, -50, -30, -10, 10, 30, 50, 70, 80]}\n",
+            "ray_angles_deg",
+            "symmetric about 0",
+        ),
+        (
+            f"ray_angles_deg: {[-120, -70, -50, -30, -10, 10, 30, 50, 70, 120]}\n",
+            "ray_angles_deg",
+            "within [-90, 90]",
+        ),
     ],
 )
 def test_bad_field_names_file_field_and_what_is_allowed(

@@ -17,6 +17,7 @@ from sumo_rl_drive.a3c.config import AgentConfig, load_agent
 from sumo_rl_drive.a3c.networks import build_models
 from sumo_rl_drive.cli import main
 from sumo_rl_drive.distillation import DistilConfig, _fit, distil
+from sumo_rl_drive.policies.trained import policy_env
 
 ROOT = Path(__file__).resolve().parents[2]
 SHIPPED = ROOT / "agents" / "highway-a3c.pt"
@@ -140,6 +141,11 @@ def test_the_curve_speed_teacher_drives_a_circuit_from_random_starts(tmp_path: P
     assert config["teacher"] == "curve-speed" and config["random_start"] is True
     assert ckpt.agent == load_agent(agent) and ckpt.progress.global_step == 0
     assert ckpt.payload["distilled"]["from"] == str(agent)
+    env = policy_env(ckpt, course)  # evaluation sees through the agent's ray fan
+    try:
+        assert env.ray_angles_deg == load_agent(agent).ray_angles_deg is not None
+    finally:
+        env.close()
     fresh = fresh_checkpoint(ckpt.agent, ckpt.obs_size, ckpt.action_size, cfg.seed)
     for key, value in fresh.payload["critic"].items():  # only the actor was fitted
         assert torch.equal(ckpt.payload["critic"][key], value)

@@ -321,15 +321,13 @@ def test_action_frame_on_the_east_curve(make, frame):
         assert info["accel_y"] == pytest.approx(v * v / 200.0, rel=0.05)
 
 
-def test_the_ray_fan_is_the_scenarios(make):
+def test_the_ray_fan_is_an_env_setting(make):
     """The paper's fan written out gives the default observation to the bit; a fan
     bunched ahead sees farther down the south straight than the paper's ±10° rays."""
-    base = fixed_start(position_m=20.0)
+    start = fixed_start(position_m=20.0)
 
     def first_obs(fan: list[float] | None) -> np.ndarray:
-        ego = base.ego.model_copy(update={"ray_angles_deg": fan})
-        env = make(base.model_copy(update={"ego": ego}))
-        return env.reset(seed=0)[0]
+        return make(start, ray_angles_deg=fan).reset(seed=0)[0]
 
     default = first_obs(None)
     np.testing.assert_array_equal(first_obs(list(range(-90, 91, 20))), default)
@@ -337,6 +335,8 @@ def test_the_ray_fan_is_the_scenarios(make):
     np.testing.assert_array_equal(ahead[:4], default[:4])
     assert ahead[8] > default[8] and ahead[9] > default[9]  # the two middle rays
     assert ahead[4] == default[4] and ahead[13] == default[13]  # ±90° in both fans
+    with pytest.raises(ValueError, match="ray_angles_deg: must be symmetric"):
+        make(start, ray_angles_deg=[-90, -70, -50, -30, -10, 10, 30, 50, 70, 80])
 
 
 def test_unknown_action_frame_is_a_value_error(make):

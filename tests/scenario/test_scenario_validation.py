@@ -283,21 +283,6 @@ BAD = [
         _set("ego.vehicle", {"wheelbase": 6.0}),
         ["VehicleParams.wheelbase: must be less than length"],
     ),
-    (
-        "rays-count",
-        _set("ego.ray_angles_deg", [-90, 0, 90]),
-        ["ego.ray_angles_deg:", "must list 10 angles (got 3)"],
-    ),
-    (
-        "rays-asymmetric",
-        _set("ego.ray_angles_deg", [-90, -70, -50, -30, -10, 10, 30, 50, 70, 80]),
-        ["ego.ray_angles_deg:", "symmetric about 0"],
-    ),
-    (
-        "rays-behind",
-        _set("ego.ray_angles_deg", [-120, -70, -50, -30, -10, 10, 30, 50, 70, 120]),
-        ["ego.ray_angles_deg:", "within [-90, 90]"],
-    ),
 ]
 
 

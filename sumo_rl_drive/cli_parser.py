@@ -287,13 +287,13 @@ def build_parser(handlers: Mapping[str, Handler]) -> argparse.ArgumentParser:
     start.add_argument(
         "--checkpoint",
         metavar="FILE|NAME",
-        help=f"the A3C checkpoint to start from: {CHECKPOINT_HELP}",
+        help=f"the A3C checkpoint to start from: {CHECKPOINT_HELP} (this or --agent is required)",
     )
     start.add_argument(
         "--agent",
         metavar="FILE|NAME",
         help="or an agent file (or a shipped agent's name): its fresh networks, seeded by "
-        "--seed, with --teacher cruise or curve-speed (one of the two is required)",
+        "--seed, with --teacher cruise or curve-speed (this or --checkpoint is required)",
     )
     di.add_argument(
         "--scenario",

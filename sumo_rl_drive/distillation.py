@@ -9,8 +9,9 @@ Three teachers (``DistilConfig.teacher``):
   the exploration noise), so the data starts on the roads the student should drive;
 - ``curve-speed``: the circuits' :class:`CurveSpeedDriver` (centreline at the fastest
   speed the tyres allow), likewise driving the first round, as a driver who sees as far
-  as the edge rays: braking at :data:`TEACHER_BRAKING` of the grip, never faster than
-  that brakes to a hairpin within :data:`TEACHER_PREVIEW_M`.
+  as the edge rays, with a margin for the student's errors: cornering at
+  :data:`TEACHER_LATERAL` of the grip, braking at :data:`TEACHER_BRAKING`, never faster
+  than that brakes to a hairpin within :data:`TEACHER_PREVIEW_M`.
 
 The student starts as a copy of the checkpoint's actor (or as an agent file's fresh
 networks, with a rule teacher). Each round the student drives (its
@@ -53,11 +54,15 @@ from sumo_rl_drive.scenario import Scenario
 from sumo_rl_drive.scenario_set import as_set, load_scenario_or_set
 from sumo_rl_drive.seeds import check_seed
 
+TEACHER_LATERAL = 0.85
+"""The curve-speed teacher's cornering, share of μg (the baseline's 0.9 left its students
+no room: a student 0.5 m off the line and 0.5 m/s fast drifted off the track)."""
 TEACHER_BRAKING = 0.85
 """The curve-speed teacher's braking, share of μg (the baseline's 0.6 needs 290 m from
 250 km/h to a hairpin; this, with the preview's cap, fits in what the rays see)."""
-TEACHER_PREVIEW_M = RAY_RANGE_M - 20.0
-"""How far ahead the curve-speed teacher plans to brake [m]: the rays' reach, less a margin."""
+TEACHER_PREVIEW_M = RAY_RANGE_M - 50.0
+"""How far ahead the curve-speed teacher plans to brake [m]: the rays' reach, less 50 m
+(~1 s at its top speed, 185 km/h) for a student that brakes late."""
 
 
 @dataclass(frozen=True)
@@ -221,7 +226,7 @@ def _distil(
     rules: dict[str, Callable[[], CruiseDriver | CurveSpeedDriver]] = {
         "cruise": CruiseDriver,
         "curve-speed": lambda: CurveSpeedDriver(
-            braking=TEACHER_BRAKING, preview_m=TEACHER_PREVIEW_M
+            lateral=TEACHER_LATERAL, braking=TEACHER_BRAKING, preview_m=TEACHER_PREVIEW_M
         ),
     }
     driver = rules[cfg.teacher]() if cfg.teacher in rules else None

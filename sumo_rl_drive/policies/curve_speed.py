@@ -66,11 +66,12 @@ class CurveSpeedDriver:
         kv: float = 2.0,  # speed gain [1/s]
         kp: float = 0.6,  # lateral offset gain [1/s²]
         kd: float = 1.6,  # lateral speed gain [1/s]
+        lateral: float = 0.9,  # share of the grip used in corners
         braking: float = 0.6,  # share of the grip braking ahead for a curve
         preview_m: float | None = None,  # how far ahead the driver sees (module docstring)
     ) -> None:
         self.preview_s, self.kv, self.kp, self.kd = preview_s, kv, kp, kd
-        self.braking, self.preview_m = braking, preview_m
+        self.lateral, self.braking, self.preview_m = lateral, braking, preview_m
         self._road: tuple[RoadGeometry, np.ndarray, np.ndarray, np.ndarray] | None = None
 
     def act(self, env: HighwayCruiseEnv) -> np.ndarray:
@@ -98,8 +99,6 @@ class CurveSpeedDriver:
     ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         if self._road is None or self._road[0] is not g:
             s, k = g.curvature_table(spacing=1.0)
-            v = speed_profile(
-                s, k, g.length, params, braking=self.braking, preview_m=self.preview_m
-            )
+            v = speed_profile(s, k, g.length, params, self.lateral, self.braking, self.preview_m)
             self._road = (g, s, k, v)
         return self._road[1], self._road[2], self._road[3]

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import sys
 from pathlib import Path
 
 import pandas as pd
@@ -100,6 +101,12 @@ def _circuit_plots(run_dir: Path, traj: pd.DataFrame, net_file: Path) -> list[Pa
     )
     for name, offset in offsets.items():
         print(f"{run_dir}: {name} apex: {offset:+.2f} m from the centreline (+ inside)")
+    if png is None:
+        print(
+            f"{run_dir}: no {output_files.CIRCUIT_LINE_PNG}: episode 0 passed neither the "
+            "course's hairpin nor its S-curve",
+            file=sys.stderr,
+        )
     return [png] if png else []
 
 

@@ -70,3 +70,19 @@ def test_it_laps_a_course_on_the_track(tmp_path: Path, capsys: pytest.CaptureFix
     assert write_report(tmp_path / "cs") == [tmp_path / "cs" / "circuit_line.png"]
     printed = capsys.readouterr().out
     assert "hairpin apex:" in printed and "S-curve apex:" in printed
+
+
+@pytest.mark.sumo
+def test_report_says_why_a_short_run_has_no_figure(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    evaluate(
+        "curve-speed",
+        ROOT / "routes" / "circuits" / "test-course.yaml",
+        episodes=1,
+        seed=1,
+        out_dir=tmp_path / "cs",
+        length_s=5.0,  # 5 s from the start line: no hairpin, no S-curve yet
+    )
+    assert write_report(tmp_path / "cs") == []
+    assert "passed neither the course's hairpin nor its S-curve" in capsys.readouterr().err

@@ -89,8 +89,10 @@ def test_the_lock_is_released_on_errors(tmp_path: Path) -> None:
 
 
 TRAIN_UNTIL_INTERRUPTED = """
-import sys
+import signal, sys
 from pathlib import Path
+# Ctrl-C as in a terminal, whatever the test process left its children to inherit
+signal.signal(signal.SIGINT, signal.default_int_handler)
 from helpers import make_toy_env
 from sumo_rl_drive.a3c.config import AgentConfig
 from sumo_rl_drive.a3c.trainer import TrainConfig, train
@@ -104,6 +106,11 @@ except KeyboardInterrupt:
 
 
 @pytest.mark.slow
+def log_text(tmp_path: Path) -> str:
+    """The first trainer's stderr (its last 2,000 characters)."""
+    return (tmp_path / "first.log").read_text()[-2000:]
+
+
 def test_two_trainers_on_one_fresh_folder(tmp_path: Path) -> None:
     out = tmp_path / "run"
     env = {**os.environ, "PYTHONPATH": os.pathsep.join([str(ROOT / "tests"), *sys.path])}
@@ -124,7 +131,13 @@ def test_two_trainers_on_one_fresh_folder(tmp_path: Path) -> None:
             str(info.value) == f"{out}: another training run is using this folder (pid {first.pid})"
         )
         first.send_signal(signal.SIGINT)  # Ctrl-C: saves, then releases the lock
-        assert first.wait(timeout=120) == 130
+        try:
+            code = first.wait(timeout=120)
+        except subprocess.TimeoutExpired:  # say what the trainer was doing
+            status = Path(f"/proc/{first.pid}/status")
+            masks = [x for x in status.read_text().splitlines() if x.startswith("Sig")]
+            pytest.fail(f"no exit 120 s after SIGINT; {masks}; log: {log_text(tmp_path)}")
+        assert code == 130
     finally:
         if first.poll() is None:
             first.kill()

@@ -62,7 +62,7 @@ TEACHER_BRAKING = 0.85
 250 km/h to a hairpin; this, with the preview's cap, fits in what the rays see)."""
 TEACHER_PREVIEW_M = RAY_RANGE_M - 50.0
 """How far ahead the curve-speed teacher plans to brake [m]: the rays' reach, less 50 m
-(~1 s at its top speed, 185 km/h) for a student that brakes late."""
+(~1 s at its top speed, 184 km/h) for a student that brakes late."""
 
 
 @dataclass(frozen=True)
@@ -164,11 +164,10 @@ def distil(
     if not scenarios:
         raise ConfigError("distil: give at least one --scenario")
     if checkpoint is not None:
-        source = resolve_checkpoint(checkpoint)
+        source, what = resolve_checkpoint(checkpoint), "the checkpoint"
     else:
         assert agent is not None  # one of the two, checked above
-        source = resolve_agent(agent)
-    what = "the checkpoint" if checkpoint is not None else "the agent file"
+        source, what = resolve_agent(agent), "the agent file"
     scenarios = [resolve_scenario(sc) for sc in scenarios]
     rounds_csv = output_files.distil_rounds(out)
     if out.resolve() == Path(source).resolve():

@@ -196,6 +196,7 @@ def _distil(a: argparse.Namespace) -> int:
         lr=a.lr,
         lr_final=a.lr_final,
         lateral_weight=a.lateral_weight,
+        mirror=a.mirror,
     )
     scenarios = a.scenario or list(DISTIL_SCENARIOS)
     for r in distil(a.checkpoint, scenarios, Path(a.out), cfg, agent=a.agent):

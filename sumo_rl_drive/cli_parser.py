@@ -357,6 +357,12 @@ def build_parser(handlers: Mapping[str, Handler]) -> argparse.ArgumentParser:
         help="loss weight of the lateral action against the longitudinal (default: %(default)s)",
     )
     di.add_argument(
+        "--mirror",
+        action="store_true",
+        help="also fit every sample in its mirror image (left and right swapped): circuits "
+        "only (default: off)",
+    )
+    di.add_argument(
         "--lr-final",
         type=float,
         metavar="LR",

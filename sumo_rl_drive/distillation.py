@@ -19,6 +19,9 @@ mean action plus a little Gaussian noise, no guard), every visited observation i
 with the teacher's action in that state, and the student's mean is regressed onto all
 labels collected so far. With ``guard`` only states where the guard would override change
 the labels, so the student keeps the policy's driving and learns where to hold its lane.
+With ``mirror`` (circuits only) every label is also fitted in the state's mirror image
+(:func:`~sumo_rl_drive.env.observation.mirror_observation`, the lateral action negated):
+a left hairpin teaches the right one, twice the curves from the same ten courses.
 The trunk and the mean head are fitted; the variance head's weights, the critic, the
 observation normalisation and the optimizer statistics stay the checkpoint's.
 """
@@ -44,7 +47,7 @@ from sumo_rl_drive.a3c.networks import Actor, build_models
 from sumo_rl_drive.atomic import atomic_open, atomic_write_text
 from sumo_rl_drive.builtin import resolve_agent, resolve_checkpoint, resolve_scenario
 from sumo_rl_drive.env.highway import HighwayCruiseEnv
-from sumo_rl_drive.env.observation import OBS_SIZE, RAY_RANGE_M
+from sumo_rl_drive.env.observation import OBS_SIZE, RAY_RANGE_M, mirror_observation
 from sumo_rl_drive.errors import ConfigError
 from sumo_rl_drive.policies.cruise import CruiseDriver
 from sumo_rl_drive.policies.curve_speed import CurveSpeedDriver
@@ -96,6 +99,7 @@ class DistilConfig:
     # course's every curve is driven, not only those after its start line
     random_start: bool = False
     lateral_weight: float = 1.0  # loss weight of the lateral action against the longitudinal
+    mirror: bool = False  # also fit every sample's mirror image (module docstring; circuits)
 
 
 @dataclass(frozen=True)
@@ -134,7 +138,8 @@ def distil(
             the last one, ``cfg.seed + rounds * (episodes + starts) - 1``), no scenario,
             ``out`` (or its ``.csv``) cannot be written or is the checkpoint itself.
             Also: both or neither of ``checkpoint`` and ``agent``, the guard teacher with
-            an agent, an agent file that does not load.
+            an agent, an agent file that does not load, ``mirror`` with a scenario that
+            is not a circuit.
         CheckpointError: the checkpoint cannot be read.
     """
     if (checkpoint is None) == (agent is None):
@@ -191,6 +196,12 @@ def distil(
             )
         ckpt = fresh_checkpoint(fresh, OBS_SIZE, 2, cfg.seed)  # actions (a_x, a_y)
     loaded = [m for sc in scenarios for m in as_set(load_scenario_or_set(sc)).members]
+    highways = [sc.source or sc.name for sc in loaded if not sc.circuit]
+    if cfg.mirror and highways:
+        raise ConfigError(
+            f"distil: --mirror needs circuit scenarios (circuit: true), {highways[0]} is not "
+            "one: a highway's mirror image swaps its traveling and passing lanes"
+        )
     threads = torch.get_num_threads()
     torch.set_num_threads(1)  # one core per process, as the workers; faster for one sample
     try:
@@ -345,9 +356,14 @@ def _fit(
     rng: np.random.Generator,
 ) -> float:
     """Weighted MSE of the student's mean on all data; returns the last epoch's loss."""
-    x = torch.as_tensor(np.asarray(obs), dtype=torch.float32)
-    y = torch.as_tensor(np.asarray(labels), dtype=torch.float32)
-    w = torch.as_tensor(np.asarray(weights), dtype=torch.float32)
+    x_np, y_np, w_np = np.asarray(obs), np.asarray(labels), np.asarray(weights)
+    if cfg.mirror:  # the same label in the mirror image: a_x kept, the lateral negated
+        x_np = np.concatenate([x_np, mirror_observation(x_np)])
+        y_np = np.concatenate([y_np, y_np * np.array([1.0, -1.0], y_np.dtype)])
+        w_np = np.concatenate([w_np, w_np])
+    x = torch.as_tensor(x_np, dtype=torch.float32)
+    y = torch.as_tensor(y_np, dtype=torch.float32)
+    w = torch.as_tensor(w_np, dtype=torch.float32)
     axes = torch.tensor([1.0, cfg.lateral_weight])
     total = 0.0
     for _ in range(cfg.epochs):

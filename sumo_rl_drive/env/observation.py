@@ -201,3 +201,18 @@ def observation_vector(
 
 
 _ZEROS = [0.0] * OBS_SIZE
+
+_LATERAL = [0, 2, 3, *range(16, OBS_SIZE, 4)]  # heading error, v_y, p, every car's y
+_RAYS = slice(4, 4 + N_RAYS)
+
+
+def mirror_observation(obs: np.ndarray) -> np.ndarray:
+    """The observation of the state's mirror image (the road and the car reflected left to
+    right), for observations of shape (..., OBS_SIZE): the lateral items negated, the rays'
+    order reversed (every fan is symmetric about 0, :func:`ray_fan`). Its own inverse.
+    A valid state of the same road only where left and right are alike (a circuit, no
+    traffic): on the highway it swaps the traveling and the passing lane."""
+    out = np.array(obs, copy=True)
+    out[..., _LATERAL] = -out[..., _LATERAL]
+    out[..., _RAYS] = out[..., _RAYS][..., ::-1]
+    return out

@@ -55,6 +55,7 @@ def test_overrides_weigh_more_where_labels_disagree() -> None:
         (["--episodes", "-1"], "--episodes -1"),
         (["--starts", "-2"], "--starts -2"),
         (["--length", "0"], "--length 0"),
+        (["--mirror"], "--mirror needs circuit scenarios"),  # the default highway scenarios
     ],
 )
 def test_bad_counts_stop_with_one_line(
@@ -184,6 +185,31 @@ def test_an_agent_with_observation_statistics_is_refused(
     err = capsys.readouterr().err
     assert code == 2 and "obs_normalization" in err and err.count("\n") == 1
     assert not out.exists()
+
+
+def test_mirror_fits_each_label_also_in_the_mirror_image() -> None:
+    from sumo_rl_drive.env.observation import OBS_SIZE, mirror_observation
+
+    obs = np.zeros((1, OBS_SIZE), np.float32)
+    obs[0, 0], obs[0, 4], obs[0, 13] = 0.5, 0.2, 1.0  # heading left, the rays unlike
+    torch.manual_seed(0)
+    actor, _ = build_models(OBS_SIZE, 2, AgentConfig(hidden_sizes=(32,)))
+    opt = torch.optim.Adam(actor.parameters(), lr=1e-2)
+    cfg = DistilConfig(epochs=300, batch_size=16, mirror=True)
+    _fit(
+        actor,
+        list(obs),
+        [np.array([0.5, 0.4], np.float32)],
+        [1.0],
+        opt,
+        cfg,
+        np.random.default_rng(0),
+    )
+    mirrored = torch.as_tensor(mirror_observation(obs))
+    np.testing.assert_allclose(actor(mirrored)[0].detach().numpy(), [[0.5, -0.4]], atol=0.02)
+    np.testing.assert_allclose(
+        actor(torch.as_tensor(obs))[0].detach().numpy(), [[0.5, 0.4]], atol=0.02
+    )
 
 
 def test_the_step_falls_geometrically_over_the_rounds() -> None:

@@ -22,8 +22,10 @@ RESULT_SCENARIOS = (
     "highway-dense",
     "highway-righthand",
 )  # the evaluation table's (as evaluation/results.py's)
-RESULT_POLICIES = ("a3c", "a3c+guard", "sumo", "keep-lane", "cruise", "random", "curve-speed")
-DEFAULT_POLICIES = RESULT_POLICIES[:-1]  # results run's unless told (as results.py's)
+RESULT_POLICIES = (
+    "a3c", "a3c+guard", "sumo", "keep-lane", "cruise", "random", "curve-speed", "racing-line"
+)  # fmt: skip
+DEFAULT_POLICIES = RESULT_POLICIES[:-2]  # results run's unless told (as results.py's)
 
 SCENARIO_ARG = "FILE|NAME"
 SCENARIO_HELP = "a scenario file, or the name of a shipped one (`scenario list`)"
@@ -386,11 +388,11 @@ def build_parser(handlers: Mapping[str, Handler]) -> argparse.ArgumentParser:
     ev = sub.add_parser("evaluate", help="score a policy or a baseline on a scenario")
     ev.add_argument(
         "--policy",
-        choices=("a3c", "sumo", "keep-lane", "cruise", "curve-speed", "random"),
+        choices=("a3c", "sumo", "keep-lane", "cruise", "curve-speed", "racing-line", "random"),
         required=True,
         help="a3c (a checkpoint's policy), sumo (SUMO's driver), keep-lane, cruise (a rule driver "
-        "that overtakes), curve-speed (circuits: the centreline at the grip's speed profile) "
-        "or random (required)",
+        "that overtakes), curve-speed (circuits: the centreline at the grip's speed profile), "
+        "racing-line (the same on the least-bent line within |p| <= 0.5) or random (required)",
     )
     ev.add_argument(
         "--checkpoint",

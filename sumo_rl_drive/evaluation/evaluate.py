@@ -29,7 +29,7 @@ from sumo_rl_drive.env.settings import EgoDriver
 from sumo_rl_drive.errors import ConfigError, SumoRlDriveError
 from sumo_rl_drive.evaluation.metrics import METRIC_COLUMNS, episode_metrics
 from sumo_rl_drive.policies.cruise import CruiseDriver
-from sumo_rl_drive.policies.curve_speed import CurveSpeedDriver
+from sumo_rl_drive.policies.curve_speed import RACING_LINE_P, CurveSpeedDriver
 from sumo_rl_drive.policies.guard import CutInGuard
 from sumo_rl_drive.policies.keep_lane import LaneKeepingDriver
 from sumo_rl_drive.policies.trained import policy_env
@@ -39,7 +39,7 @@ from sumo_rl_drive.seeds import check_seed
 from sumo_rl_drive.sim.cars import CAR_LENGTH_M, centre_of
 from sumo_rl_drive.units import KMH_PER_MS
 
-POLICIES = ("a3c", "sumo", "keep-lane", "cruise", "curve-speed", "random")
+POLICIES = ("a3c", "sumo", "keep-lane", "cruise", "curve-speed", "racing-line", "random")
 EVALUATION_COLUMNS = ["policy", "episode", "seed", *METRIC_COLUMNS]
 TRAJECTORY_COLUMNS = [
     "episode",
@@ -79,6 +79,9 @@ def make_actor(
     if policy == "curve-speed":
         curve_speed = CurveSpeedDriver()
         return (lambda obs, env: curve_speed.act(env)), None
+    if policy == "racing-line":
+        racing = CurveSpeedDriver(line_p=RACING_LINE_P)
+        return (lambda obs, env: racing.act(env)), None
     if policy == "random":
         rng = np.random.default_rng(seed)
         return (lambda obs, env: rng.uniform(-1.0, 1.0, size=2).astype(np.float32)), None

@@ -28,12 +28,14 @@ RESULT_SCENARIOS = ("highway", "highway-sparse", "highway-dense", "highway-right
 """The evaluation scenarios: shipped names (:mod:`sumo_rl_drive.builtin`), as the CLI's
 defaults."""
 
-RESULT_POLICIES = ("a3c", "a3c+guard", "sumo", "keep-lane", "cruise", "random", "curve-speed")
+RESULT_POLICIES = (
+    "a3c", "a3c+guard", "sumo", "keep-lane", "cruise", "random", "curve-speed", "racing-line"
+)  # fmt: skip
 """The table's policies, in run order: the checkpoint alone and behind the cut-in guard,
-the highway's baselines and the circuits' (``curve-speed``)."""
+the highway's baselines and the circuits' (``curve-speed``, ``racing-line``)."""
 
-DEFAULT_POLICIES = RESULT_POLICIES[:-1]
-"""What ``results run`` evaluates unless told: all but the circuits' baseline."""
+DEFAULT_POLICIES = RESULT_POLICIES[:-2]
+"""What ``results run`` evaluates unless told: all but the circuits' baselines."""
 
 GUARD_SUFFIX = "+guard"
 

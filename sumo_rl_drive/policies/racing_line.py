@@ -1,0 +1,110 @@
+"""A racing line: the closed path within the track's width that bends least.
+
+The minimum-curvature line (the textbook racing line): offsets ``d(s)`` from the
+centreline, within ``±max_offset``, that minimise the sum of the squared second
+differences of the line's points (``C + d·N``, centreline points ``C`` and left normals
+``N`` every few metres), a box-constrained least-squares problem solved exactly by an
+active set (a few dense solves of a thousand unknowns). It cuts to the inside of every
+corner and runs straight through gentle S-curves, so its corners have larger radii than
+the centreline's and can be driven faster on the same grip.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import NamedTuple
+
+import numpy as np
+
+from sumo_rl_drive.sim.road import RoadGeometry
+
+SPACING_M = 4.0  # between the line's points [m]
+
+
+class RacingLine(NamedTuple):
+    """The line on a grid of the centreline's ring coordinate ``s`` [m]."""
+
+    s: np.ndarray  # centreline ring coordinates, evenly spaced from 0 [m]
+    offset: np.ndarray  # the line's lateral offset d there, + left [m]
+    curvature: np.ndarray  # the line's signed curvature there, + turning left [1/m]
+    step: np.ndarray  # the line's own length from each point to the next [m]
+
+
+def racing_line(g: RoadGeometry, max_offset: float) -> RacingLine:
+    """The minimum-curvature line of the closed road ``g`` within ``|d| <= max_offset``."""
+    n = max(int(math.ceil(g.length / SPACING_M)), 8)
+    s = np.arange(n) * (g.length / n)
+    pts = np.array([g.point_at(float(v)) for v in s])
+    centre, heading = pts[:, :2], np.unwrap(pts[:, 2])
+    normal = np.stack([-np.sin(heading), np.cos(heading)], axis=1)
+    m, b = _second_differences(centre, normal)
+    offset = np.zeros(n)
+    window = np.ones(2 * SMOOTH + 1) / (2 * SMOOTH + 1)
+    for r in range(REWEIGHTS):
+        line = centre + offset[:, None] * normal
+        step = np.hypot(*(np.roll(line, -1, axis=0) - line).T)
+        local = (step + np.roll(step, 1)) / 2  # the spacing at each point [m]
+        # |D2 P| is about curvature * spacing²: weighted so the sum is the integral of
+        # curvature² along the line, not smaller where the inside of a corner packs points;
+        # then also by the line's own (smoothed) curvature, so that the sum is that of
+        # curvature⁴: the tightest corner weighs most, as it does for the lap time
+        kappa = np.convolve(np.abs(np.tile(_curvature(line), 3)), window, "same")[n : 2 * n]
+        bend = (kappa + KAPPA_FLOOR) / KAPPA_FLOOR if r > 0 else np.ones(n)
+        w = np.tile(local**-1.5 * bend, 2)[:, None]
+        solved = _box_least_squares(w * m, w[:, 0] * b, max_offset, offset)
+        offset = solved if r == 0 else (offset + solved) / 2
+    line = centre + offset[:, None] * normal
+    step = np.hypot(*(np.roll(line, -1, axis=0) - line).T)
+    return RacingLine(s, offset, _curvature(line), step)
+
+
+REWEIGHTS = 8  # solves, each weighted by the line before it
+SMOOTH = 3  # the curvature weights' half window [points]
+KAPPA_FLOOR = 0.005  # [1/m]: straights and sweepers keep a weight of about 1
+
+
+def _second_differences(centre: np.ndarray, normal: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """``(m, b)`` with ``D2 (centre + d normal) = m @ d + b`` (``D2``: the closed second
+    difference, x rows then y rows)."""
+    n = len(centre)
+    idx = np.arange(n)
+    m = np.zeros((2 * n, n))
+    for axis in (0, 1):
+        rows = idx + axis * n
+        m[rows, (idx - 1) % n] = normal[(idx - 1) % n, axis]
+        m[rows, idx] = -2.0 * normal[:, axis]
+        m[rows, (idx + 1) % n] = normal[(idx + 1) % n, axis]
+    bend = np.roll(centre, 1, axis=0) - 2 * centre + np.roll(centre, -1, axis=0)
+    return m, bend.T.reshape(-1)
+
+
+def _box_least_squares(m: np.ndarray, b: np.ndarray, bound: float, start: np.ndarray) -> np.ndarray:
+    """``argmin |m d + b|²`` over ``|d_i| <= bound``, by ADMM (the splitting ``d = z``, ``z`` in
+    the box; one matrix inverse, then a product per iteration) to within 1 mm."""
+    n = m.shape[1]
+    h = m.T @ m
+    g = m.T @ b
+    rho = float(np.mean(np.diag(h)))
+    solve = np.linalg.inv(h + rho * np.eye(n))
+    z = np.clip(start, -bound, bound)
+    u = np.zeros(n)
+    for _ in range(ADMM_ITERATIONS):
+        d = solve @ (rho * (z - u) - g)
+        z_old = z
+        z = np.clip(d + u, -bound, bound)
+        u += d - z
+        if np.abs(d - z).max() < 1e-3 and np.abs(z - z_old).max() < 1e-4:
+            return z
+    return z
+
+
+ADMM_ITERATIONS = 5000
+
+
+def _curvature(line: np.ndarray) -> np.ndarray:
+    """Signed curvature of a closed polyline at each point: the circle through it and its
+    neighbours [1/m]."""
+    a, b, c = np.roll(line, 1, axis=0), line, np.roll(line, -1, axis=0)
+    cross = (b[:, 0] - a[:, 0]) * (c[:, 1] - a[:, 1]) - (b[:, 1] - a[:, 1]) * (c[:, 0] - a[:, 0])
+    sides = np.hypot(*(b - a).T) * np.hypot(*(c - b).T) * np.hypot(*(c - a).T)
+    return 2.0 * cross / np.maximum(sides, 1e-12)

@@ -295,7 +295,7 @@ def build_parser(handlers: Mapping[str, Handler]) -> argparse.ArgumentParser:
         "--agent",
         metavar="FILE|NAME",
         help="or an agent file (or a shipped agent's name): its fresh networks, seeded by "
-        "--seed, with --teacher cruise or curve-speed (this or --checkpoint is required)",
+        "--seed, with a rule --teacher (this or --checkpoint is required)",
     )
     di.add_argument(
         "--scenario",
@@ -306,10 +306,11 @@ def build_parser(handlers: Mapping[str, Handler]) -> argparse.ArgumentParser:
     )
     di.add_argument(
         "--teacher",
-        choices=("guard", "cruise", "curve-speed"),
+        choices=("guard", "cruise", "curve-speed", "racing-line"),
         default="guard",
         help="guard: the checkpoint's own policy behind the cut-in guard; cruise, "
-        "curve-speed: the rule drivers of evaluate --policy (default: %(default)s)",
+        "curve-speed, racing-line: the rule drivers of evaluate --policy (the circuits' two "
+        "with a grip margin and as far as the rays see) (default: %(default)s)",
     )
     di.add_argument(
         "--rounds", type=int, default=8, metavar="N", help="DAgger rounds (default: %(default)s)"

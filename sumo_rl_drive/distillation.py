@@ -11,7 +11,9 @@ Three teachers (``DistilConfig.teacher``):
   speed the tyres allow), likewise driving the first round, as a driver who sees as far
   as the edge rays, with a margin for the student's errors: cornering at
   :data:`TEACHER_LATERAL` of the grip, braking at :data:`TEACHER_BRAKING`, never faster
-  than that brakes to a hairpin within :data:`TEACHER_PREVIEW_M`.
+  than that brakes to a hairpin within :data:`TEACHER_PREVIEW_M`;
+- ``racing-line``: the same teacher on the racing line
+  (:data:`~sumo_rl_drive.policies.curve_speed.RACING_LINE_P`), which uses the track's width.
 
 The student starts as a copy of the checkpoint's actor (or as an agent file's fresh
 networks, with a rule teacher). Each round the student drives (its
@@ -50,7 +52,7 @@ from sumo_rl_drive.env.highway import HighwayCruiseEnv
 from sumo_rl_drive.env.observation import OBS_SIZE, RAY_RANGE_M, mirror_observation
 from sumo_rl_drive.errors import ConfigError
 from sumo_rl_drive.policies.cruise import CruiseDriver
-from sumo_rl_drive.policies.curve_speed import CurveSpeedDriver
+from sumo_rl_drive.policies.curve_speed import RACING_LINE_P, CurveSpeedDriver
 from sumo_rl_drive.policies.guard import CutInGuard
 from sumo_rl_drive.policies.trained import policy_env
 from sumo_rl_drive.scenario import Scenario
@@ -94,7 +96,7 @@ class DistilConfig:
     # are one state in 300 of a long episode
     starts_per_round: int = 80
     start_length_s: float = 6.0  # [s]
-    teacher: Literal["guard", "cruise", "curve-speed"] = "guard"  # the module docstring
+    teacher: Literal["guard", "cruise", "curve-speed", "racing-line"] = "guard"  # docstring
     # every episode starts anywhere on the road (ego.start.position_m: random), so that a
     # course's every curve is driven, not only those after its start line
     random_start: bool = False
@@ -146,7 +148,8 @@ def distil(
         raise ConfigError("distil: give --checkpoint or --agent (one of them)")
     if agent is not None and cfg.teacher == "guard":
         raise ConfigError(
-            "distil: --agent needs a rule teacher (--teacher cruise or curve-speed); the "
+            "distil: --agent needs a rule teacher (--teacher cruise, curve-speed or "
+            "racing-line); the "
             "guard's teacher is a checkpoint's policy"
         )
     if cfg.rounds < 1 or cfg.episodes_per_round < 1 or cfg.starts_per_round < 0:
@@ -237,6 +240,12 @@ def _distil(
         "cruise": CruiseDriver,
         "curve-speed": lambda: CurveSpeedDriver(
             lateral=TEACHER_LATERAL, braking=TEACHER_BRAKING, preview_m=TEACHER_PREVIEW_M
+        ),
+        "racing-line": lambda: CurveSpeedDriver(
+            lateral=TEACHER_LATERAL,
+            braking=TEACHER_BRAKING,
+            preview_m=TEACHER_PREVIEW_M,
+            line_p=RACING_LINE_P,
         ),
     }
     driver = rules[cfg.teacher]() if cfg.teacher in rules else None

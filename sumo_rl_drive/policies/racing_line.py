@@ -1,12 +1,15 @@
 """A racing line: the closed path within the track's width that bends least.
 
-The minimum-curvature line (the textbook racing line): offsets ``d(s)`` from the
-centreline, within ``±max_offset``, that minimise the sum of the squared second
-differences of the line's points (``C + d·N``, centreline points ``C`` and left normals
-``N`` every few metres), a box-constrained least-squares problem solved exactly by an
-active set (a few dense solves of a thousand unknowns). It cuts to the inside of every
-corner and runs straight through gentle S-curves, so its corners have larger radii than
-the centreline's and can be driven faster on the same grip.
+Offsets ``d(s)`` from the centreline, within ``±max_offset``, that minimise the sum of
+the squared second differences of the line's points (``C + d·N``, centreline points
+``C`` and left normals ``N`` every :data:`SPACING_M`): a box-constrained least-squares
+problem, solved by ADMM. Weighted by the points' spacing the sum is the integral of
+curvature² (the minimum-curvature line); re-weighted by the line's own smoothed
+curvature it leans toward the tightest corners, which set the lap time. The line goes in
+wide, cuts to the inside at the apex and runs nearly straight through S-curves, so most
+corners have larger radii than the centreline's; a hairpin's apex can bend tighter
+(the line turns for longer instead). ``evaluate --policy racing-line``
+(docs/circuits.md): 5-8 % faster laps than the centreline on the same grip.
 """
 
 from __future__ import annotations

@@ -15,6 +15,7 @@ corners have larger radii than the centreline's; a hairpin's apex can bend tight
 from __future__ import annotations
 
 import math
+from functools import lru_cache
 from typing import NamedTuple
 
 import numpy as np
@@ -33,15 +34,15 @@ class RacingLine(NamedTuple):
     step: np.ndarray  # the line's own length from each point to the next [m]
 
 
+@lru_cache(maxsize=16)
 def racing_line(g: RoadGeometry, max_offset: float) -> RacingLine:
-    """The minimum-curvature line of the closed road ``g`` within ``|d| <= max_offset``."""
+    """The least-bent line of the closed road ``g`` within ``|d| <= max_offset`` (module
+    docstring), once per process and road (10-40 s a course; its arrays are shared: read
+    them only)."""
     n = max(int(math.ceil(g.length / SPACING_M)), 8)
-    s = np.arange(n) * (g.length / n)
-    pts = np.array([g.point_at(float(v)) for v in s])
-    centre, heading = pts[:, :2], np.unwrap(pts[:, 2])
-    normal = np.stack([-np.sin(heading), np.cos(heading)], axis=1)
+    s, centre, normal = _centreline(g, n)
     m, b = _second_differences(centre, normal)
-    offset = np.zeros(n)
+    offset = _least_bent(g, n // 2, max_offset, s)  # the first solve's start
     window = np.ones(2 * SMOOTH + 1) / (2 * SMOOTH + 1)
     for r in range(REWEIGHTS):
         line = centre + offset[:, None] * normal
@@ -54,14 +55,40 @@ def racing_line(g: RoadGeometry, max_offset: float) -> RacingLine:
         kappa = np.convolve(np.abs(np.tile(_curvature(line), 3)), window, "same")[n : 2 * n]
         bend = (kappa + KAPPA_FLOOR) / KAPPA_FLOOR if r > 0 else np.ones(n)
         w = np.tile(local**-1.5 * bend, 2)[:, None]
-        solved = _box_least_squares(w * m, w[:, 0] * b, max_offset, offset)
+        solved = _box_least_squares(w * m, w[:, 0] * b, max_offset, offset, WARM_RHO)
         offset = solved if r == 0 else (offset + solved) / 2
     line = centre + offset[:, None] * normal
     step = np.hypot(*(np.roll(line, -1, axis=0) - line).T)
     return RacingLine(s, offset, _curvature(line), step)
 
 
+def _centreline(g: RoadGeometry, n: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """``n`` ring coordinates evenly round ``g``, the centreline's points and left normals."""
+    s = np.arange(n) * (g.length / n)
+    pts = np.array([g.point_at(float(v)) for v in s])
+    heading = np.unwrap(pts[:, 2])
+    return s, pts[:, :2], np.stack([-np.sin(heading), np.cos(heading)], axis=1)
+
+
+def _least_bent(g: RoadGeometry, n: int, bound: float, at: np.ndarray) -> np.ndarray:
+    """The unweighted least-bent offsets on ``n`` points, at the ring coordinates ``at``:
+    solved on half as many points first (a cold ADMM start from the centreline takes
+    thousands of iterations, and a coarse grid's iterations are fewer and cheaper)."""
+    s, centre, normal = _centreline(g, n)
+    m, b = _second_differences(centre, normal)
+    if n <= COARSEST:
+        start, rho = np.zeros(n), COLD_RHO
+    else:
+        start, rho = _least_bent(g, n // 2, bound, s), WARM_RHO
+    offset = _box_least_squares(m, b, bound, start, rho)
+    return np.interp(at, s, offset, period=g.length)
+
+
 REWEIGHTS = 8  # solves, each weighted by the line before it
+# ADMM's penalty, a share of the normal matrix's mean diagonal: the fewest iterations
+# measured (course-03, shares 1e-3 ... 1) from the centreline, and from the last line
+COLD_RHO, WARM_RHO = 1e-3, 1.0
+COARSEST = 200  # points: the first solve's grid
 SMOOTH = 3  # the curvature weights' half window [points]
 KAPPA_FLOOR = 0.005  # [1/m]: straights and sweepers keep a weight of about 1
 
@@ -81,27 +108,31 @@ def _second_differences(centre: np.ndarray, normal: np.ndarray) -> tuple[np.ndar
     return m, bend.T.reshape(-1)
 
 
-def _box_least_squares(m: np.ndarray, b: np.ndarray, bound: float, start: np.ndarray) -> np.ndarray:
+def _box_least_squares(
+    m: np.ndarray, b: np.ndarray, bound: float, start: np.ndarray, rho_share: float
+) -> np.ndarray:
     """``argmin |m d + b|²`` over ``|d_i| <= bound``, by ADMM (the splitting ``d = z``, ``z`` in
     the box; one matrix inverse, then a product per iteration) to within 1 mm."""
     n = m.shape[1]
     h = m.T @ m
     g = m.T @ b
-    rho = float(np.mean(np.diag(h)))
-    solve = np.linalg.inv(h + rho * np.eye(n))
-    z = np.clip(start, -bound, bound)
-    u = np.zeros(n)
+    rho = rho_share * float(np.mean(np.diag(h)))
+    # in float32: half the time of each product, and the offsets need only millimetres
+    solve = np.linalg.inv(h + rho * np.eye(n)).astype(np.float32)
+    g = g.astype(np.float32)
+    z = np.clip(start, -bound, bound).astype(np.float32)
+    u = np.zeros(n, np.float32)
     for _ in range(ADMM_ITERATIONS):
         d = solve @ (rho * (z - u) - g)
         z_old = z
         z = np.clip(d + u, -bound, bound)
         u += d - z
         if np.abs(d - z).max() < 1e-3 and np.abs(z - z_old).max() < 1e-4:
-            return z
-    return z
+            break
+    return z.astype(float)
 
 
-ADMM_ITERATIONS = 5000
+ADMM_ITERATIONS = 20000
 
 
 def _curvature(line: np.ndarray) -> np.ndarray:

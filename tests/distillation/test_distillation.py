@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import hashlib
 from pathlib import Path
-from typing import Any
+from typing import Any, Literal
 
 import numpy as np
 import pandas as pd
@@ -126,20 +126,23 @@ def test_the_cruise_teacher_labels_every_step_and_drives_the_first_round(tmp_pat
 
 
 @pytest.mark.sumo
-def test_the_curve_speed_teacher_drives_a_circuit_from_random_starts(tmp_path: Path) -> None:
+@pytest.mark.parametrize("teacher", ["curve-speed", "racing-line"])
+def test_the_circuit_teachers_drive_a_circuit_from_random_starts(
+    tmp_path: Path, teacher: Literal["curve-speed", "racing-line"]
+) -> None:
     out = tmp_path / "student.pt"
     cfg = DistilConfig(
         rounds=1, episodes_per_round=2, starts_per_round=0, epochs=1, length_s=8.0,
-        teacher="curve-speed", random_start=True, action_noise=0.0,
+        teacher=teacher, random_start=True, action_noise=0.0,
     )  # fmt: skip
     agent = ROOT / "agents" / "a3c-circuit.yaml"
-    course = ROOT / "routes" / "circuits" / "test-course.yaml"
+    course = ROOT / "routes" / "circuits" / "course-03.yaml"  # as the racing line tests'
     reports = distil(None, [course], out, cfg, agent=agent)  # from fresh networks
     # round 0 is the baseline's own driving: on the track to the end, wherever it started
     assert reports[0].steps == 2 * 80 and reports[0].offroad == reports[0].collisions == 0
     ckpt = read_checkpoint(out)
     config = ckpt.payload["distilled"]["config"]
-    assert config["teacher"] == "curve-speed" and config["random_start"] is True
+    assert config["teacher"] == teacher and config["random_start"] is True
     assert ckpt.agent == load_agent(agent) and ckpt.progress.global_step == 0
     assert ckpt.payload["distilled"]["from"] == str(agent)
     env = policy_env(ckpt, course)  # evaluation sees through the agent's ray fan

@@ -200,6 +200,11 @@ def distil(
         ckpt = fresh_checkpoint(fresh, OBS_SIZE, 2, cfg.seed)  # actions (a_x, a_y)
     loaded = [m for sc in scenarios for m in as_set(load_scenario_or_set(sc)).members]
     highways = [sc.source or sc.name for sc in loaded if not sc.circuit]
+    if cfg.teacher == "racing-line" and highways:
+        raise ConfigError(
+            f"distil: --teacher racing-line needs circuit scenarios (circuit: true), "
+            f"{highways[0]} is not one: the line crosses both lanes of a highway"
+        )
     if cfg.mirror and highways:
         raise ConfigError(
             f"distil: --mirror needs circuit scenarios (circuit: true), {highways[0]} is not "

@@ -122,6 +122,11 @@ def evaluate(
     output_files.check_output_dir(out_dir, "--out", create=False)
     scenario_file = resolve_scenario(scenario_file)
     sc = load_scenario(scenario_file)
+    if policy == "racing-line" and not sc.circuit:
+        raise ConfigError(
+            f"--policy racing-line: {scenario_file} is not a circuit (circuit: true): the line "
+            "crosses both lanes of a highway"
+        )
     if length_s is not None:
         if not (math.isfinite(length_s) and sc.episode.step_length_s <= length_s <= 1e6):
             raise ConfigError(

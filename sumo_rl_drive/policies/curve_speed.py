@@ -61,7 +61,10 @@ def speed_profile(
     decel = min(braking * grip, params.max_decel)
     top = params.max_speed
     if preview_m is not None:
-        top = min(top, math.sqrt(lateral * grip * MIN_RADIUS_M + 2 * decel * preview_m))
+        # the tightest curve a course may have, or the path's own if tighter (a racing
+        # line's hairpin apex)
+        tightest = min(MIN_RADIUS_M, 1 / max(float(np.abs(curvature).max()), 1e-9))
+        top = min(top, math.sqrt(lateral * grip * tightest + 2 * decel * preview_m))
     v = np.minimum(np.sqrt(lateral * grip / np.maximum(np.abs(curvature), 1e-9)), top)
     ds = np.full(len(s), length / len(s)) if step is None else np.asarray(step, dtype=float)
     accel = min(braking * grip, params.max_accel)
@@ -77,7 +80,8 @@ def speed_profile(
     for _ in range(2):  # twice round: the passes wrap across the start line
         for i in range(len(v) - 1, -1, -1):  # backward: brake in time for what follows
             after = v[(i + 1) % len(v)]
-            v[i] = min(v[i], math.sqrt(after**2 + 2 * left(decel, i, after) * ds[i]))
+            grip_left = left(decel, (i + 1) % len(v), after)  # the corner where it is `after`
+            v[i] = min(v[i], math.sqrt(after**2 + 2 * grip_left * ds[i]))
     for _ in range(2):
         for i in range(len(v)):  # forward: no faster than the car can accelerate
             before = v[i - 1]
@@ -102,7 +106,8 @@ class CurveSpeedDriver:
         self.preview_s, self.kv, self.kp, self.kd = preview_s, kv, kp, kd
         self.lateral, self.braking, self.preview_m = lateral, braking, preview_m
         self.line_p = line_p
-        self._roads: dict[int, tuple[RoadGeometry, _Tables]] = {}  # by id: courses in turn
+        # by road and car: courses in turn (the dict holds the road, so its id stays its own)
+        self._roads: dict[tuple[int, VehicleParams], tuple[RoadGeometry, _Tables]] = {}
 
     def act(self, env: HighwayCruiseEnv) -> np.ndarray:
         """The action in [-1, 1]² for :meth:`accelerations`."""
@@ -118,7 +123,9 @@ class CurveSpeedDriver:
         ahead = proj.s + v * 0.1
         k = float(np.interp(ahead, t.s, t.k, period=g.length))
         d_error = proj.d - float(np.interp(ahead, t.s, t.d, period=g.length))
-        d_rate = v * float(np.interp(ahead, t.s, t.slope, period=g.length))  # the line's
+        # the line's own lateral speed, taking ds/dt = v (a few % off where the car is at
+        # an angle or far off the centreline in a tight corner; the PD takes up the rest)
+        d_rate = v * float(np.interp(ahead, t.s, t.slope, period=g.length))
         d_speed = lateral_speed(st, proj.road_heading) - d_rate
         a_y = v * v * k - self.kp * d_error - self.kd * d_speed
         # the profile's own acceleration (0 on the centreline: the baseline tracks by the
@@ -135,7 +142,8 @@ class CurveSpeedDriver:
         return t.s, t.v
 
     def _tables(self, g: RoadGeometry, params: VehicleParams) -> _Tables:
-        if id(g) not in self._roads or self._roads[id(g)][0] is not g:
+        key = (id(g), params)
+        if key not in self._roads:
             grip = (self.lateral, self.braking, self.preview_m)
             if self.line_p is None:
                 s, k = g.curvature_table(spacing=1.0)
@@ -147,8 +155,8 @@ class CurveSpeedDriver:
                 slope = (np.roll(d, -1) - np.roll(d, 1)) / (2 * g.length / len(s))
                 v = speed_profile(s, k, g.length, params, *grip, line.step, combined=True)
                 accel = (np.roll(v, -1) ** 2 - v**2) / (2 * line.step)
-            self._roads[id(g)] = (g, _Tables(s, k, v, d, slope, accel))
-        return self._roads[id(g)][1]
+            self._roads[key] = (g, _Tables(s, k, v, d, slope, accel))
+        return self._roads[key][1]
 
 
 class _Tables(NamedTuple):

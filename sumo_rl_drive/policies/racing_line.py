@@ -15,6 +15,7 @@ corners have larger radii than the centreline's; a hairpin's apex can bend tight
 from __future__ import annotations
 
 import math
+import warnings
 from functools import lru_cache
 from typing import NamedTuple
 
@@ -59,7 +60,10 @@ def racing_line(g: RoadGeometry, max_offset: float) -> RacingLine:
         offset = solved if r == 0 else (offset + solved) / 2
     line = centre + offset[:, None] * normal
     step = np.hypot(*(np.roll(line, -1, axis=0) - line).T)
-    return RacingLine(s, offset, _curvature(line), step)
+    result = RacingLine(s, offset, _curvature(line), step)
+    for array in result:  # shared by every caller (lru_cache): read-only
+        array.flags.writeable = False
+    return result
 
 
 def _centreline(g: RoadGeometry, n: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -129,6 +133,13 @@ def _box_least_squares(
         u += d - z
         if np.abs(d - z).max() < 1e-3 and np.abs(z - z_old).max() < 1e-4:
             break
+    else:
+        warnings.warn(
+            f"racing line: ADMM stopped after {ADMM_ITERATIONS} iterations with the offsets "
+            f"{np.abs(d - z).max():.3f} m from the track's band",
+            RuntimeWarning,
+            stacklevel=2,
+        )
     return z.astype(float)
 
 

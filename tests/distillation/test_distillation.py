@@ -56,6 +56,7 @@ def test_overrides_weigh_more_where_labels_disagree() -> None:
         (["--starts", "-2"], "--starts -2"),
         (["--length", "0"], "--length 0"),
         (["--mirror"], "--mirror needs circuit scenarios"),  # the default highway scenarios
+        (["--teacher", "racing-line"], "racing-line needs circuit scenarios"),
     ],
 )
 def test_bad_counts_stop_with_one_line(

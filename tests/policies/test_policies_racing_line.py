@@ -7,6 +7,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from sumo_rl_drive.errors import ConfigError
 from sumo_rl_drive.evaluation.evaluate import evaluate
 from sumo_rl_drive.policies.curve_speed import speed_profile
 from sumo_rl_drive.policies.racing_line import racing_line
@@ -30,6 +31,11 @@ def test_the_line_stays_within_its_band_and_bends_less_than_the_centreline() -> 
     centre = speed_profile(s, k, g.length, params)
     on_line = speed_profile(line.s, line.curvature, g.length, params, step=line.step)
     assert (line.step / on_line).sum() < 0.95 * (g.length / len(s) / centre).sum()
+    # the driver's plan, braking and cornering sharing the grip: slower, still 5 % ahead
+    shared = speed_profile(line.s, line.curvature, g.length, params, step=line.step, combined=True)
+    assert np.all(shared <= on_line + 1e-12)
+    assert (line.step / shared).sum() < 0.95 * (g.length / len(s) / centre).sum()
+    assert not line.offset.flags.writeable  # shared by the cache
 
 
 def test_an_even_step_is_the_default_and_the_friction_circle_only_slows() -> None:
@@ -42,6 +48,12 @@ def test_an_even_step_is_the_default_and_the_friction_circle_only_slows() -> Non
     combined = speed_profile(s, k, 1000.0, params, combined=True)
     assert np.all(combined <= plain + 1e-12)
     assert np.any(combined < plain - 0.5)  # braking where the corner has begun: less grip
+
+
+def test_the_racing_line_is_refused_on_a_highway(tmp_path: Path) -> None:
+    with pytest.raises(ConfigError, match="racing-line: .* is not a circuit"):
+        evaluate("racing-line", "highway", episodes=1, seed=1, out_dir=tmp_path / "x")
+    assert not (tmp_path / "x").exists()
 
 
 @pytest.mark.sumo

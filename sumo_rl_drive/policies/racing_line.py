@@ -9,7 +9,7 @@ curvature it leans toward the tightest corners, which set the lap time. The line
 wide, cuts to the inside at the apex and runs nearly straight through S-curves, so most
 corners have larger radii than the centreline's; a hairpin's apex can bend tighter
 (the line turns for longer instead). ``evaluate --policy racing-line``
-(docs/circuits.md): 5-8 % faster laps than the centreline on the same grip.
+(docs/circuits.md): 5-8.5 % faster laps than the centreline on the same grip.
 """
 
 from __future__ import annotations

@@ -55,8 +55,7 @@ def speed_profile(
     the one ``s`` measures (a racing line); default ``length / len(s)`` each. ``combined``:
     braking and accelerating also share the grip with the cornering there (the friction
     circle, with the corners' margin: ``√((lateral·μg)² − (v²κ)²)`` at most), for a line
-    whose corners begin gradually, where
-    a car brakes and turns at once."""
+    whose corners begin gradually, where a car brakes and turns at once."""
     grip = (params.friction_mu or 1.0) * G
     decel = min(braking * grip, params.max_decel)
     top = params.max_speed

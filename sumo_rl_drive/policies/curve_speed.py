@@ -121,18 +121,18 @@ class CurveSpeedDriver:
         target = float(np.interp(proj.s + v * self.preview_s, t.s, t.v, period=g.length))
         ahead = proj.s + v * 0.1
         k = float(np.interp(ahead, t.s, t.k, period=g.length))
-        d_error = proj.d - float(np.interp(ahead, t.s, t.d, period=g.length))
+        if t.line is None:  # the centreline: PD on the offset, the speed by the gain alone
+            a_y = v * v * k - self.kp * proj.d - self.kd * lateral_speed(st, proj.road_heading)
+            return self.kv * (target - v), a_y
+        d, slope, accel = (float(np.interp(ahead, t.s, a, period=g.length)) for a in t.line)
         # the line's own lateral speed, taking ds/dt = v (a few % off where the car is at
         # an angle or far off the centreline in a tight corner; the PD takes up the rest)
-        d_rate = v * float(np.interp(ahead, t.s, t.slope, period=g.length))
-        d_speed = lateral_speed(st, proj.road_heading) - d_rate
-        a_y = v * v * k - self.kp * d_error - self.kd * d_speed
-        # the profile's own acceleration (0 on the centreline: the baseline tracks by the
-        # gain alone) plus the gain on the speed error
-        a_x = float(np.interp(ahead, t.s, t.accel, period=g.length)) + self.kv * (target - v)
-        if self.line_p is not None:  # on the line, steering first: brake with what is left
-            grip = (env.params.friction_mu or 1.0) * G
-            a_x = max(a_x, -math.sqrt(max(grip * grip - a_y * a_y, 0.0)))
+        d_speed = lateral_speed(st, proj.road_heading) - v * slope
+        a_y = v * v * k - self.kp * (proj.d - d) - self.kd * d_speed
+        # the profile's own acceleration plus the gain on the speed error; steering first:
+        # braking gets only the grip the corner leaves
+        grip = (env.params.friction_mu or 1.0) * G
+        a_x = max(accel + self.kv * (target - v), -math.sqrt(max(grip * grip - a_y * a_y, 0.0)))
         return a_x, a_y
 
     def profile(self, env: HighwayCruiseEnv) -> tuple[np.ndarray, np.ndarray]:
@@ -146,26 +146,25 @@ class CurveSpeedDriver:
             grip = (self.lateral, self.braking, self.preview_m)
             if self.line_p is None:
                 s, k = g.curvature_table(spacing=1.0)
-                d = slope = accel = np.zeros_like(s)
                 v = speed_profile(s, k, g.length, params, *grip)
+                line_tables = None
             else:
                 line = racing_line(g, self.line_p * g.half_width)
                 s, k, d = line.s, line.curvature, line.offset
                 slope = (np.roll(d, -1) - np.roll(d, 1)) / (2 * g.length / len(s))
                 v = speed_profile(s, k, g.length, params, *grip, line.step, combined=True)
                 accel = (np.roll(v, -1) ** 2 - v**2) / (2 * line.step)
-            self._roads[key] = (g, _Tables(s, k, v, d, slope, accel))
+                line_tables = (d, slope, accel)
+            self._roads[key] = (g, _Tables(s, k, v, line_tables))
         return self._roads[key][1]
 
 
 class _Tables(NamedTuple):
-    """The driven path on a grid of the centreline's ``s`` [m]: its curvature [1/m], the
-    speed profile [m/s], its offset from the centreline [m], that offset's slope d'(s) and
-    the profile's acceleration [m/s²] (the last three 0 on the centreline)."""
+    """The driven path on a grid of the centreline's ``s`` [m]: its curvature [1/m] and the
+    speed profile [m/s]; on a racing line also its offset from the centreline [m], that
+    offset's slope d'(s) and the profile's acceleration [m/s²] (None on the centreline)."""
 
     s: np.ndarray
     k: np.ndarray
     v: np.ndarray
-    d: np.ndarray
-    slope: np.ndarray
-    accel: np.ndarray
+    line: tuple[np.ndarray, np.ndarray, np.ndarray] | None

@@ -24,6 +24,14 @@ import numpy as np
 from sumo_rl_drive.sim.road import RoadGeometry
 
 SPACING_M = 4.0  # between the line's points [m]
+REWEIGHTS = 8  # solves, each weighted by the line before it
+# ADMM's penalty, a share of the normal matrix's mean diagonal: the fewest iterations
+# measured (course-03, shares 1e-3 ... 1) from the centreline, and from the last line
+COLD_RHO, WARM_RHO = 1e-3, 1.0
+COARSEST = 200  # points: the first solve's grid
+SMOOTH = 3  # the curvature weights' half window [points]
+KAPPA_FLOOR = 0.005  # [1/m]: straights and sweepers keep a weight of about 1
+ADMM_ITERATIONS = 20000
 
 
 class RacingLine(NamedTuple):
@@ -38,7 +46,7 @@ class RacingLine(NamedTuple):
 @lru_cache(maxsize=16)
 def racing_line(g: RoadGeometry, max_offset: float) -> RacingLine:
     """The least-bent line of the closed road ``g`` within ``|d| <= max_offset`` (module
-    docstring), once per process and road (10-40 s a course; its arrays are shared: read
+    docstring), once per process and road (2-7 s a course; its arrays are shared: read
     them only)."""
     n = max(int(math.ceil(g.length / SPACING_M)), 8)
     s, centre, normal = _centreline(g, n)
@@ -46,8 +54,7 @@ def racing_line(g: RoadGeometry, max_offset: float) -> RacingLine:
     offset = _least_bent(g, n // 2, max_offset, s)  # the first solve's start
     window = np.ones(2 * SMOOTH + 1) / (2 * SMOOTH + 1)
     for r in range(REWEIGHTS):
-        line = centre + offset[:, None] * normal
-        step = np.hypot(*(np.roll(line, -1, axis=0) - line).T)
+        line, step = _path(centre, normal, offset)
         local = (step + np.roll(step, 1)) / 2  # the spacing at each point [m]
         # |D2 P| is about curvature * spacing²: weighted so the sum is the integral of
         # curvature² along the line, not smaller where the inside of a corner packs points;
@@ -58,12 +65,19 @@ def racing_line(g: RoadGeometry, max_offset: float) -> RacingLine:
         w = np.tile(local**-1.5 * bend, 2)[:, None]
         solved = _box_least_squares(w * m, w[:, 0] * b, max_offset, offset, WARM_RHO)
         offset = solved if r == 0 else (offset + solved) / 2
-    line = centre + offset[:, None] * normal
-    step = np.hypot(*(np.roll(line, -1, axis=0) - line).T)
+    line, step = _path(centre, normal, offset)
     result = RacingLine(s, offset, _curvature(line), step)
     for array in result:  # shared by every caller (lru_cache): read-only
         array.flags.writeable = False
     return result
+
+
+def _path(
+    centre: np.ndarray, normal: np.ndarray, offset: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
+    """The line's points and the length from each to the next [m]."""
+    line = centre + offset[:, None] * normal
+    return line, np.hypot(*(np.roll(line, -1, axis=0) - line).T)
 
 
 def _centreline(g: RoadGeometry, n: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -86,15 +100,6 @@ def _least_bent(g: RoadGeometry, n: int, bound: float, at: np.ndarray) -> np.nda
         start, rho = _least_bent(g, n // 2, bound, s), WARM_RHO
     offset = _box_least_squares(m, b, bound, start, rho)
     return np.interp(at, s, offset, period=g.length)
-
-
-REWEIGHTS = 8  # solves, each weighted by the line before it
-# ADMM's penalty, a share of the normal matrix's mean diagonal: the fewest iterations
-# measured (course-03, shares 1e-3 ... 1) from the centreline, and from the last line
-COLD_RHO, WARM_RHO = 1e-3, 1.0
-COARSEST = 200  # points: the first solve's grid
-SMOOTH = 3  # the curvature weights' half window [points]
-KAPPA_FLOOR = 0.005  # [1/m]: straights and sweepers keep a weight of about 1
 
 
 def _second_differences(centre: np.ndarray, normal: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -141,9 +146,6 @@ def _box_least_squares(
             stacklevel=2,
         )
     return z.astype(float)
-
-
-ADMM_ITERATIONS = 20000
 
 
 def _curvature(line: np.ndarray) -> np.ndarray:

@@ -11,7 +11,7 @@ Three teachers (``DistilConfig.teacher``):
   speed the tyres allow), likewise driving the first round, as a driver who sees as far
   as the edge rays, with a margin for the student's errors: cornering at
   :data:`TEACHER_LATERAL` of the grip, braking at :data:`TEACHER_BRAKING`, never faster
-  than that brakes to a hairpin within :data:`TEACHER_PREVIEW_M`;
+  than that brakes to a hairpin within what the student sees (:func:`teacher_preview_m`);
 - ``racing-line``: the same teacher on the racing line
   (:data:`~sumo_rl_drive.policies.curve_speed.RACING_LINE_P`), which uses the track's width.
 
@@ -44,12 +44,13 @@ import torch
 
 from sumo_rl_drive import output_files
 from sumo_rl_drive.a3c.checkpoint import Checkpoint, fresh_checkpoint, read_checkpoint, seal
-from sumo_rl_drive.a3c.config import load_agent
+from sumo_rl_drive.a3c.config import AgentConfig, load_agent
 from sumo_rl_drive.a3c.networks import Actor, build_models
 from sumo_rl_drive.atomic import atomic_open, atomic_write_text
 from sumo_rl_drive.builtin import resolve_agent, resolve_checkpoint, resolve_scenario
 from sumo_rl_drive.env.highway import HighwayCruiseEnv
 from sumo_rl_drive.env.observation import OBS_SIZE, RAY_RANGE_M, mirror_observation
+from sumo_rl_drive.env.preview import preview_size
 from sumo_rl_drive.errors import ConfigError
 from sumo_rl_drive.policies.cruise import CruiseDriver
 from sumo_rl_drive.policies.curve_speed import RACING_LINE_P, CurveSpeedDriver
@@ -65,9 +66,16 @@ no room: a student 0.5 m off the line and 0.5 m/s fast drifted off the track).""
 TEACHER_BRAKING = 0.85
 """The curve-speed teacher's braking, share of μg (the baseline's 0.6 needs 290 m from
 250 km/h to a hairpin; this, with the preview's cap, fits in what the rays see)."""
-TEACHER_PREVIEW_M = RAY_RANGE_M - 50.0
-"""How far ahead the curve-speed teacher plans to brake [m]: the rays' reach, less 50 m
-(~1 s at its top speed, 184 km/h) for a student that brakes late."""
+TEACHER_MARGIN_M = 50.0
+"""How much nearer than the student sees the curve-speed teacher plans to brake [m]
+(~1 s at its top speed, 184 km/h with the rays alone) for a student that brakes late."""
+
+
+def teacher_preview_m(agent: AgentConfig) -> float:
+    """How far ahead the curve-speed teacher plans to brake [m]: as far as the student
+    sees (the rays' reach, or its curvature preview's farthest edge) less the margin."""
+    sight = max(RAY_RANGE_M, *(agent.curvature_preview_m or ()))
+    return sight - TEACHER_MARGIN_M
 
 
 @dataclass(frozen=True)
@@ -197,7 +205,8 @@ def distil(
                 f"distil: --agent {source}: obs_normalization is not supported from fresh "
                 "networks (the student's statistics would stay empty); start from a checkpoint"
             )
-        ckpt = fresh_checkpoint(fresh, OBS_SIZE, 2, cfg.seed)  # actions (a_x, a_y)
+        size = OBS_SIZE + preview_size(fresh.curvature_preview_m)
+        ckpt = fresh_checkpoint(fresh, size, 2, cfg.seed)  # actions (a_x, a_y)
     loaded = [m for sc in scenarios for m in as_set(load_scenario_or_set(sc)).members]
     highways = [sc.source or sc.name for sc in loaded if not sc.circuit]
     if cfg.teacher == "racing-line" and highways:
@@ -241,15 +250,16 @@ def _distil(
     teacher.eval()
     student = copy.deepcopy(teacher)
     guard = CutInGuard(gate_s=cfg.gate_s, anticipate_mps2=cfg.anticipate_mps2)
+    sight = teacher_preview_m(ckpt.agent)
     rules: dict[str, Callable[[], CruiseDriver | CurveSpeedDriver]] = {
         "cruise": CruiseDriver,
         "curve-speed": lambda: CurveSpeedDriver(
-            lateral=TEACHER_LATERAL, braking=TEACHER_BRAKING, preview_m=TEACHER_PREVIEW_M
+            lateral=TEACHER_LATERAL, braking=TEACHER_BRAKING, preview_m=sight
         ),
         "racing-line": lambda: CurveSpeedDriver(
             lateral=TEACHER_LATERAL,
             braking=TEACHER_BRAKING,
-            preview_m=TEACHER_PREVIEW_M,
+            preview_m=sight,
             line_p=RACING_LINE_P,
         ),
     }

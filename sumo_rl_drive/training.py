@@ -40,6 +40,7 @@ class HighwayEnvFactory:
     action_frame: ActionFrame = "vehicle"  # see sumo_rl_drive.env.settings
     ray_angles_deg: tuple[float, ...] | None = None  # the observation's fan (AgentConfig)
     guard_penalty: float | None = None  # train behind the cut-in guard if set (AgentConfig)
+    curvature_preview_m: tuple[float, ...] | None = None  # the observation's (AgentConfig)
 
     def __call__(self, seed: int) -> gymnasium.Env[Any, Any]:
         """A new env; the worker's first ``reset(seed=seed)`` seeds it and starts SUMO."""
@@ -47,7 +48,10 @@ class HighwayEnvFactory:
         if self.reward is not None:
             sc = sc.with_reward(self.reward)
         env = HighwayCruiseEnv(
-            sc, action_frame=self.action_frame, ray_angles_deg=self.ray_angles_deg
+            sc,
+            action_frame=self.action_frame,
+            ray_angles_deg=self.ray_angles_deg,
+            curvature_preview_m=self.curvature_preview_m,
         )
         if self.guard_penalty is None:
             return env
@@ -72,6 +76,7 @@ class EvalOptions:
         training: Scenario | ScenarioSet,
         frame: ActionFrame,
         rays: tuple[float, ...] | None = None,
+        preview: tuple[float, ...] | None = None,
     ) -> PeriodicEvaluation | None:
         """The trainer's evaluation settings, the scenario files loaded (ConfigError)."""
         if self.every < 0:
@@ -87,7 +92,7 @@ class EvalOptions:
         if len(set(names)) < len(names):
             twice = sorted({n for n in names if names.count(n) > 1})
             raise ConfigError(f"--eval-scenario: scenario names given twice: {twice}")
-        evaluator = HighwayEvaluator(scenarios, self.episodes, self.seed, frame, rays)
+        evaluator = HighwayEvaluator(scenarios, self.episodes, self.seed, frame, rays, preview)
         return PeriodicEvaluation(evaluator, self.every)
 
 
@@ -139,7 +144,9 @@ def run_training(
     scenario, agent = resolve_scenario(scenario), resolve_agent(agent)
     sc = load_scenario_or_set(scenario)
     agent_cfg = load_agent(agent)
-    periodic = evaluation.periodic(sc, agent_cfg.action_frame, agent_cfg.ray_angles_deg)
+    periodic = evaluation.periodic(
+        sc, agent_cfg.action_frame, agent_cfg.ray_angles_deg, agent_cfg.curvature_preview_m
+    )
     run_folder.check_run_folder(out, resume, "--out")  # creates nothing
     if backend == "ray":  # a missing extra or a bad address: before anything is written
         from sumo_rl_drive.a3c.ray_backend import connect
@@ -165,6 +172,7 @@ def run_training(
                 agent_cfg.action_frame,
                 agent_cfg.ray_angles_deg,
                 agent_cfg.training_guard_penalty,
+                agent_cfg.curvature_preview_m,
             ),
             agent=agent_cfg,
             out_dir=out,

@@ -20,6 +20,7 @@ from sumo_rl_drive.config_files import (
     reject_bool_numbers,
 )
 from sumo_rl_drive.env.observation import ray_fan
+from sumo_rl_drive.env.preview import preview_edges
 from sumo_rl_drive.env.settings import ActionFrame
 from sumo_rl_drive.errors import ConfigError
 
@@ -134,10 +135,24 @@ class AgentConfig(BaseModel):
         "checkpoint's fan.",
     )
 
+    curvature_preview_m: tuple[float, ...] | None = Field(
+        default=None,
+        description="Window edges [m ahead of the car] of the curvature preview appended "
+        "to the observation: each window's mean road curvature, as a driver with the map "
+        "sees it (sumo_rl_drive/env/preview.py); 2 to 33 edges ascending within 0-1000. "
+        "null = none (the paper's observation). Part of the policy, as ray_angles_deg.",
+    )
+
     @field_validator("ray_angles_deg")
     @classmethod
     def _ray_fan(cls, v: tuple[float, ...] | None) -> tuple[float, ...] | None:
         ray_fan(v)  # ValueError naming what is wrong
+        return v
+
+    @field_validator("curvature_preview_m")
+    @classmethod
+    def _preview(cls, v: tuple[float, ...] | None) -> tuple[float, ...] | None:
+        preview_edges(v)  # ValueError naming what is wrong
         return v
 
     @model_validator(mode="after")

@@ -30,6 +30,7 @@ from sumo_rl_drive.env.observation import (
     surroundings_of,
     wrap_angle,
 )
+from sumo_rl_drive.env.preview import CurvaturePreview, preview_edges, preview_size
 from sumo_rl_drive.env.settings import ACTION_FRAMES, EGO_DRIVERS, ActionFrame, EgoDriver
 from sumo_rl_drive.reward.items import StepData
 from sumo_rl_drive.scenario import Scenario
@@ -77,6 +78,7 @@ class HighwayCruiseEnv(gym.Env[np.ndarray, np.ndarray]):
         ego_driver: EgoDriver = "policy",
         action_frame: ActionFrame = "vehicle",
         ray_angles_deg: Sequence[float] | None = None,
+        curvature_preview_m: Sequence[float] | None = None,
     ):
         """``ego_driver="sumo"`` lets SUMO's own models drive the ego (the ``sumo``
         baseline): actions are ignored and the step is scored with SUMO's motion.
@@ -87,6 +89,10 @@ class HighwayCruiseEnv(gym.Env[np.ndarray, np.ndarray]):
 
         ``ray_angles_deg``: the observation's edge-ray fan [deg, + to the left]
         (:func:`~sumo_rl_drive.env.observation.ray_fan`; default the paper's -90…+90 by 20).
+
+        ``curvature_preview_m``: the window edges [m ahead] of the curvature preview
+        appended to the observation (:mod:`sumo_rl_drive.env.preview`; None: none, the
+        paper's observation).
         """
         self.scenarios = as_set(  # a file, or a shipped name (sumo_rl_drive/builtin.py)
             scenario
@@ -106,6 +112,13 @@ class HighwayCruiseEnv(gym.Env[np.ndarray, np.ndarray]):
         except ValueError as exc:
             raise ValueError(f"ray_angles_deg: {exc}") from None
         self.ray_angles_deg = None if ray_angles_deg is None else tuple(ray_angles_deg)
+        try:
+            self._preview_edges = preview_edges(curvature_preview_m)
+        except ValueError as exc:
+            raise ValueError(f"curvature_preview_m: {exc}") from None
+        self.curvature_preview_m = (
+            None if curvature_preview_m is None else tuple(map(float, curvature_preview_m))
+        )
         self.ego = EgoVehicle(KinematicBicycle(self.params))
         scale = self.scenario.ego.action_scale
         self.action_scale = np.array([scale.accel_x, scale.accel_y])  # [m/s²]
@@ -113,7 +126,10 @@ class HighwayCruiseEnv(gym.Env[np.ndarray, np.ndarray]):
         self.dt = self.scenario.episode.step_length_s
         self.action_space = gym.spaces.Box(-1.0, 1.0, shape=(2,), dtype=np.float32)
         self.observation_space = gym.spaces.Box(
-            -OBS_CLIP, OBS_CLIP, shape=(OBS_SIZE,), dtype=np.float32
+            -OBS_CLIP,
+            OBS_CLIP,
+            shape=(OBS_SIZE + preview_size(curvature_preview_m),),
+            dtype=np.float32,
         )
         if ego_driver not in EGO_DRIVERS:
             raise ValueError(f"ego_driver {ego_driver!r}: allowed 'policy', 'sumo'")
@@ -229,8 +245,9 @@ class HighwayCruiseEnv(gym.Env[np.ndarray, np.ndarray]):
         ids, xs, ys, rel_speed, _, _ = cars
         near = surroundings_of(cars)
         velocity = state.velocity
+        preview = () if self._preview is None else self._preview.values(proj.s)
         obs = observation_vector(
-            geometry, state, proj, xs, ys, rel_speed, velocity, self._ray_angles
+            geometry, state, proj, xs, ys, rel_speed, velocity, self._ray_angles, preview
         )
         heading_error = wrap_angle(state.yaw - proj.road_heading)
         collision = snap.sumo_collision or self._overlaps(state, ids, xs, ys, snap)
@@ -291,6 +308,8 @@ class HighwayCruiseEnv(gym.Env[np.ndarray, np.ndarray]):
         self.lateral_sign = lateral_sign(self.geometry)  # +1 left-hand, -1 right-hand
         self._scale_y = self.lateral_sign * float(member.ego.action_scale.accel_y)  # to the left
         self._curvature = self.geometry.curvature_table() if self.action_frame == "road" else None
+        edges = self._preview_edges
+        self._preview = None if edges is None else CurvaturePreview(self.geometry, edges)
 
     def _adopt_sumo_ego(self, snap: Snapshot) -> tuple[float, float]:
         """Take the SUMO-driven ego's pose; returns its (a_x, a_y) over the step [m/s²]."""

@@ -12,6 +12,9 @@ slice       count  item                                            scaling
 [14:54]     4×10   nearest cars ≤ 200 m, by distance: presence,    1/0, / 100 m, / 7 m
                    x, y (ego frame, centre to centre), relative    (2 lanes), / 20 m/s
                    speed (theirs − ego's); empty slots all zero
+[54:]       n      optional: the road's curvature over n windows   sign·sqrt(|κ|·15 m)
+                   ahead (agent file ``curvature_preview_m``,
+                   :mod:`sumo_rl_drive.env.preview`)
 ==========  =====  ==============================================  ===================
 
 The lateral axis is the driving side's: in right-hand traffic every lateral quantity
@@ -164,10 +167,12 @@ def observation_vector(
     rel_speed: Sequence[float],
     velocity: tuple[float, float] | None = None,
     ray_angles: np.ndarray = RAY_ANGLES,
+    preview: Sequence[float] = (),
 ) -> np.ndarray:
     """:func:`build_observation` from the observed cars' values as plain floats
     (``velocity``: ``ego.velocity`` if the caller has it already; ``ray_angles``: the edge
-    rays [rad], ascending and symmetric about 0)."""
+    rays [rad], ascending and symmetric about 0; ``preview``: the curvature preview's
+    values, :mod:`sumo_rl_drive.env.preview`, appended after the ``OBS_SIZE`` items)."""
     side = 1.0 if geometry.lefthand else -1.0  # lateral_sign(geometry)
     v_x, v_y = ego.velocity if velocity is None else velocity
     rays = geometry.ray_distance_list(ego.x, ego.y, ego.yaw, ray_angles, RAY_RANGE_M, s=proj.s)
@@ -197,6 +202,7 @@ def observation_vector(
             hi if dv > hi else (lo if dv < lo else dv),
         )
     values += _ZEROS[len(values) :]
+    values += preview
     return np.array(values, dtype=np.float32)  # float64 -> float32, as numpy rounds
 
 
@@ -208,11 +214,13 @@ _RAYS = slice(4, 4 + N_RAYS)
 
 def mirror_observation(obs: np.ndarray) -> np.ndarray:
     """The observation of the state's mirror image (the road and the car reflected left to
-    right), for observations of shape (..., OBS_SIZE): the lateral items negated, the rays'
-    order reversed (every fan is symmetric about 0, :func:`ray_fan`). Its own inverse.
+    right), for observations of shape (..., OBS_SIZE + a preview's size): the lateral
+    items and the curvature preview negated, the rays' order reversed (every fan is
+    symmetric about 0, :func:`ray_fan`). Its own inverse.
     A valid state of the same road only where left and right are alike (a circuit, no
     traffic): on the highway it swaps the traveling and the passing lane."""
     out = np.array(obs, copy=True)
     out[..., _LATERAL] = -out[..., _LATERAL]
     out[..., _RAYS] = out[..., _RAYS][..., ::-1]
+    out[..., OBS_SIZE:] = -out[..., OBS_SIZE:]  # the preview's curvatures
     return out

@@ -166,6 +166,9 @@ def evaluate(
                 "checkpoint": str(recorded) if recorded else None,
                 "action_frame": env.action_frame,
                 "ray_angles_deg": list(env.ray_angles_deg) if env.ray_angles_deg else None,
+                "curvature_preview_m": (
+                    list(env.curvature_preview_m) if env.curvature_preview_m else None
+                ),
                 "scenario": str(Path(scenario_file).resolve()),
                 "network": str(sc.network_path),
                 "ring_length_m": env.geometry.length,

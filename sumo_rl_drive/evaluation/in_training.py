@@ -34,6 +34,7 @@ class HighwayEvaluator:
     seed: int
     action_frame: ActionFrame
     ray_angles_deg: tuple[float, ...] | None = None  # the policy's fan (AgentConfig)
+    curvature_preview_m: tuple[float, ...] | None = None  # the policy's (AgentConfig)
 
     def __call__(
         self, actor_state: dict[str, torch.Tensor], agent: AgentConfig, obs_size: int, act: int
@@ -45,7 +46,7 @@ class HighwayEvaluator:
         return [self._scenario(policy, sc) for sc in self.scenarios]
 
     def _scenario(self, policy: PolicyActor, scenario: Scenario) -> EvalResult:
-        env = _env(scenario, self.action_frame, self.ray_angles_deg)
+        env = _env(scenario, self.action_frame, self.ray_angles_deg, self.curvature_preview_m)
         returns, speeds, sim_time, ends = [], [], 0.0, {"collision": 0, "offroad": 0}
         for k in range(self.episodes):
             obs, _ = env.reset(seed=self.seed + k)
@@ -76,15 +77,20 @@ _cached: dict[str, Any] = {}  # this process's env: {"key": ..., "env": ...}
 
 
 def _env(
-    scenario: Scenario, frame: ActionFrame, rays: tuple[float, ...] | None
+    scenario: Scenario,
+    frame: ActionFrame,
+    rays: tuple[float, ...] | None,
+    preview: tuple[float, ...] | None,
 ) -> HighwayCruiseEnv:
     """The process's env for ``scenario`` (libsumo runs one simulation per process, so a
     different scenario closes the previous env first)."""
-    key = (scenario.model_dump_json(), str(scenario.network_path), frame, rays)
+    key = (scenario.model_dump_json(), str(scenario.network_path), frame, rays, preview)
     if _cached.get("key") != key:
         if "env" in _cached:
             _cached.pop("env").close()
-        fresh = HighwayCruiseEnv(scenario, action_frame=frame, ray_angles_deg=rays)
+        fresh = HighwayCruiseEnv(
+            scenario, action_frame=frame, ray_angles_deg=rays, curvature_preview_m=preview
+        )
         _cached["env"], _cached["key"] = fresh, key
     env: HighwayCruiseEnv = _cached["env"]
     return env

@@ -74,7 +74,7 @@ TEACHER_MARGIN_M = 50.0
 def teacher_preview_m(agent: AgentConfig) -> float:
     """How far ahead the curve-speed teacher plans to brake [m]: as far as the student
     sees (the rays' reach, or its curvature preview's farthest edge) less the margin."""
-    sight = max(RAY_RANGE_M, *(agent.curvature_preview_m or ()))
+    sight = max((RAY_RANGE_M, *(agent.curvature_preview_m or ())))
     return sight - TEACHER_MARGIN_M
 
 

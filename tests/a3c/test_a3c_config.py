@@ -74,6 +74,13 @@ def test_config_is_frozen() -> None:
             "ray_angles_deg",
             "within [-90, 90]",
         ),
+        ("curvature_preview_m: [100]\n", "curvature_preview_m", "must list 2 to 33 edges"),
+        (
+            "curvature_preview_m: [0, 50, 50, 100]\n",
+            "curvature_preview_m",
+            "must ascend strictly within [0, 1000] m",
+        ),
+        ("curvature_preview_m: [-5, 50]\n", "curvature_preview_m", "within [0, 1000] m"),
     ],
 )
 def test_bad_field_names_file_field_and_what_is_allowed(

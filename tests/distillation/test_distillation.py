@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import hashlib
 from pathlib import Path
 from typing import Any, Literal
@@ -16,7 +17,16 @@ from sumo_rl_drive.a3c.checkpoint import fresh_checkpoint, load_policy, read_che
 from sumo_rl_drive.a3c.config import AgentConfig, load_agent
 from sumo_rl_drive.a3c.networks import build_models
 from sumo_rl_drive.cli import main
-from sumo_rl_drive.distillation import DistilConfig, _fit, distil
+from sumo_rl_drive.distillation import (
+    TEACHER_MARGIN_M,
+    DistilConfig,
+    _fit,
+    distil,
+    teacher_preview_m,
+)
+from sumo_rl_drive.env.observation import OBS_SIZE, RAY_RANGE_M
+from sumo_rl_drive.errors import CheckpointError
+from sumo_rl_drive.output_files import EVALUATION_META
 from sumo_rl_drive.policies.trained import policy_env
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -157,6 +167,40 @@ def test_the_circuit_teachers_drive_a_circuit_from_random_starts(
     assert any(
         not torch.equal(ckpt.payload["actor"][k], v) for k, v in fresh.payload["actor"].items()
     )
+
+
+def test_the_teacher_plans_as_far_as_the_student_sees() -> None:
+    assert teacher_preview_m(AgentConfig()) == RAY_RANGE_M - TEACHER_MARGIN_M
+    preview = AgentConfig(curvature_preview_m=(0.0, 50.0, 300.0))
+    assert teacher_preview_m(preview) == 300.0 - TEACHER_MARGIN_M
+    near = AgentConfig(curvature_preview_m=(0.0, 50.0))  # the rays see further
+    assert teacher_preview_m(near) == RAY_RANGE_M - TEACHER_MARGIN_M
+
+
+@pytest.mark.sumo
+def test_a_student_with_the_curvature_preview_is_evaluated_with_it(tmp_path: Path) -> None:
+    agent = ROOT / "agents" / "a3c-circuit-preview.yaml"
+    course = ROOT / "routes" / "circuits" / "course-03.yaml"
+    out = tmp_path / "student.pt"
+    cfg = DistilConfig(
+        rounds=1, episodes_per_round=1, starts_per_round=0, epochs=1, length_s=5.0,
+        teacher="curve-speed", random_start=True,
+    )  # fmt: skip
+    distil(None, [course], out, cfg, agent=agent)
+    edges = load_agent(agent).curvature_preview_m
+    assert edges is not None
+    ckpt = read_checkpoint(out)
+    assert ckpt.obs_size == OBS_SIZE + len(edges) - 1
+    rc = main(["evaluate", "--policy", "a3c", "--checkpoint", str(out), "--scenario",
+               str(course), "--episodes", "1", "--length-s", "3",
+               "--out", str(tmp_path / "ev")])  # fmt: skip
+    assert rc == 0
+    meta = yaml.safe_load((tmp_path / "ev" / EVALUATION_META).read_text(encoding="utf-8"))
+    assert meta["curvature_preview_m"] == list(edges)
+    # a checkpoint whose networks take the 54 items alone does not fit the preview's env
+    plain = fresh_checkpoint(load_agent(ROOT / "agents" / "a3c-circuit.yaml"), OBS_SIZE, 2, 0)
+    with pytest.raises(CheckpointError, match=r"obs/action sizes 54/2, the env has \(68,\)"):
+        policy_env(dataclasses.replace(plain, agent=ckpt.agent), course)
 
 
 @pytest.mark.parametrize(

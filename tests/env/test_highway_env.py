@@ -134,10 +134,12 @@ def test_make_with_a_path_and_with_a_scenario(make, monkeypatch):
     assert info["sim_time_s"] == 0.0
 
 
-def test_check_env_passes_without_warnings(make):
+@pytest.mark.parametrize("preview", [None, (0.0, 20.0, 100.0, 300.0)])
+def test_check_env_passes_without_warnings(make, preview):
     from gymnasium.utils.env_checker import check_env
 
-    env = make()
+    env = make(curvature_preview_m=preview)  # the preview adds its 3 windows
+    assert env.observation_space.shape == (54 + (0 if preview is None else 3),)
     try:
         from sumo_rl_drive.env.render import draw_frame  # noqa: F401
 

@@ -43,6 +43,7 @@ episode: {{length_s: 30, step_length_s: 0.1}}
 reward: circuit-paper
 """
 FAN = [-90, -40, -15, -5, -1, 1, 5, 15, 40, 90]
+PREVIEW = [0, 10, 30, 60, 100, 150, 250]  # the curvature preview's windows (6 values)
 
 
 def test_mirroring_twice_gives_the_observation_back() -> None:
@@ -73,13 +74,17 @@ def test_the_mirrored_course_shows_the_mirrored_observation(tmp_path: Path) -> N
     plain_obs, actions = _drive(plain, None)  # the baseline's 30 s from 200 m: two curves
     mirrored_obs, _ = _drive(mirrored, actions * np.array([1, -1], np.float32))
     assert len(plain_obs) == len(mirrored_obs) == 301
+    assert plain_obs.shape[1] == OBS_SIZE + len(PREVIEW) - 1
+    assert np.abs(plain_obs[:, OBS_SIZE:]).max() > 0.5  # the preview saw the curves
     np.testing.assert_allclose(mirror_observation(plain_obs), mirrored_obs, atol=1e-5)
 
 
 def _drive(scenario: Path, actions: np.ndarray | None) -> tuple[np.ndarray, np.ndarray]:
     """The observations and actions of one episode driven with ``actions`` (None: by the
     curve-speed baseline); one SUMO per process: one env at a time."""
-    env = HighwayCruiseEnv(scenario, action_frame="road", ray_angles_deg=FAN)
+    env = HighwayCruiseEnv(
+        scenario, action_frame="road", ray_angles_deg=FAN, curvature_preview_m=PREVIEW
+    )
     driver = CurveSpeedDriver()
     try:
         obs, taken = [env.reset(seed=1)[0]], []

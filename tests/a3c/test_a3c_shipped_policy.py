@@ -63,3 +63,28 @@ def test_shipped_policy_waits_for_the_car_closing_at_the_risky_starts() -> None:
                 assert not terminated, (seed, info)
     finally:
         env.close()
+
+
+CIRCUIT = ROOT / "agents" / "circuit-a3c.pt"
+
+
+@pytest.mark.sumo
+def test_the_circuit_policy_laps_the_held_out_course() -> None:
+    """The first 150 s of the held-out course's evaluation (agents/circuit-a3c/: 300 s,
+    best lap 109.9 s): on the track throughout, past the 50 m arc after the sweeper
+    where every student without the curvature preview slid off, one lap done. Fails if
+    the preview's values or the observation's layout drift from those it learnt on."""
+    actor, ckpt = load_policy(CIRCUIT)
+    edges = ckpt.agent.curvature_preview_m
+    assert edges is not None and ckpt.obs_size == OBS_SIZE + len(edges) - 1
+    env = policy_env(ckpt, ROOT / "routes" / "circuits" / "test-course.yaml")
+    try:
+        obs, _ = env.reset(seed=1)
+        travelled = 0.0
+        for _ in range(1500):
+            obs, _, terminated, truncated, info = env.step(actor.act(obs))
+            assert not (terminated or truncated), info
+            travelled += info["speed_kmh"] / 3.6 * env.dt
+    finally:
+        env.close()
+    assert travelled > env.geometry.length  # more than a lap in 150 s

@@ -41,9 +41,10 @@ def test_bare_names_are_the_shipped_files() -> None:
     assert resolve_scenario("highway-dense") == ROOT / "routes" / "highway-dense.yaml"
     assert resolve_agent("a3c-road-frame") == ROOT / "agents" / "a3c-road-frame.yaml"
     assert resolve_checkpoint("highway-a3c") == ROOT / "agents" / "highway-a3c.pt"
+    assert resolve_checkpoint("circuit-a3c") == ROOT / "agents" / "circuit-a3c.pt"
     assert builtin.names(builtin.SCENARIO) == SCENARIOS
     assert builtin.names(builtin.AGENT) == AGENTS
-    assert builtin.names(builtin.CHECKPOINT) == CHECKPOINTS == ["highway-a3c"]
+    assert builtin.names(builtin.CHECKPOINT) == CHECKPOINTS == ["circuit-a3c", "highway-a3c"]
 
 
 def test_the_defaults_are_shipped() -> None:

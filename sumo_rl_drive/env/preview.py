@@ -26,6 +26,7 @@ from collections.abc import Sequence
 
 import numpy as np
 
+from sumo_rl_drive.env.observation import lateral_sign
 from sumo_rl_drive.sim.road import RoadGeometry
 
 PREVIEW_RADIUS_REF_M = 15.0  # the radius observed as 1 [m]
@@ -61,7 +62,7 @@ class CurvaturePreview:
         self.length = geometry.length
         self.edges = np.asarray(edges_m, dtype=float)
         self._widths = np.diff(self.edges)
-        self.side = 1.0 if geometry.lefthand else -1.0  # lateral_sign
+        self.side = lateral_sign(geometry)
         self._s, self._heading = _heading_table(geometry)
         self._turn = float(self._heading[-1] - self._heading[0])  # a lap's turn, ±2π [rad]
 
@@ -79,5 +80,4 @@ def _heading_table(geometry: RoadGeometry) -> tuple[np.ndarray, np.ndarray]:
     heading unwrapped [m, rad] (the last point is the first plus the lap's turn)."""
     n = max(int(math.ceil(geometry.length / TABLE_SPACING_M)), 3)
     s = np.arange(n + 1) * (geometry.length / n)
-    heading = np.unwrap([geometry.point_at(float(v))[2] for v in s])
-    return s, heading
+    return s, geometry.headings(s)

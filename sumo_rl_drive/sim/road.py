@@ -275,6 +275,11 @@ class RoadGeometry:
         )
         return 2.0 * cross / sides if sides > 0 else 0.0
 
+    def headings(self, s: np.ndarray) -> np.ndarray:
+        """The road heading at each ring coordinate of ``s`` (see :meth:`point_at`),
+        unwrapped along the array [rad]."""
+        return np.unwrap([self.point_at(float(v))[2] for v in s])
+
     def curvature_table(
         self, spacing: float = 1.0, half_window: float = 5.0
     ) -> tuple[np.ndarray, np.ndarray]:
@@ -284,11 +289,7 @@ class RoadGeometry:
         polygonal circles; at a straight-curve joint it ramps over twice the window."""
         n = max(int(math.ceil(self.length / spacing)), 3)
         s = np.arange(n) * (self.length / n)
-
-        def heading(at: np.ndarray) -> np.ndarray:
-            return np.unwrap([self.point_at(float(v))[2] for v in at])
-
-        turned = heading(s + half_window) - heading(s - half_window)
+        turned = self.headings(s + half_window) - self.headings(s - half_window)
         turned = np.angle(np.exp(1j * turned))  # the window's own turn, never a full lap
         return s, turned / (2 * half_window)
 

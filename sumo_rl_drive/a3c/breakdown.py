@@ -23,6 +23,7 @@ from sumo_rl_drive.a3c import worker
 from sumo_rl_drive.a3c.acting import ActingView
 from sumo_rl_drive.a3c.config import AgentConfig
 from sumo_rl_drive.a3c.shared_models import build_shared_models
+from sumo_rl_drive.a3c.update import set_learner_numerics
 
 PART_LABELS = {
     "env_sim": "libsumo: move the ego, simulation step, subscription read",
@@ -51,7 +52,7 @@ def step_breakdown(
     env_type = type(env)  # a wrapper's step is timed as a whole
     env.close()
     threads = torch.get_num_threads()
-    torch.set_num_threads(1)  # as a worker process
+    set_learner_numerics()  # as a worker process
     times: defaultdict[str, float] = defaultdict(float)
     try:
         shared = build_shared_models(agent, obs_size, action_size, seed)
@@ -64,6 +65,7 @@ def step_breakdown(
             total = time.perf_counter() - t0
     finally:
         torch.set_num_threads(threads)
+        torch.set_flush_denormal(False)
     times["env_python"] -= times["env_sim"]  # env.step's own time, the simulator call apart
     times["loop"] = total - sum(times[k] for k in PART_LABELS if k != "loop")
     out = {k: times[k] / steps * 1e6 for k in PART_LABELS}

@@ -17,6 +17,7 @@ from torch import nn
 from torch.nn import functional as F
 
 from sumo_rl_drive.a3c.config import AgentConfig
+from sumo_rl_drive.a3c.flat_params import flatten_parameters
 from sumo_rl_drive.a3c.obs_norm import ObsNorm
 
 # Output layers start with small weights so the first policy is centred (mean ~ 0) and the
@@ -94,6 +95,8 @@ def build_models(obs_size: int, action_size: int, agent: AgentConfig) -> tuple[A
         with torch.no_grad():  # softplus(b) = excess  <=>  b = log(exp(excess) - 1)
             actor.var_head.bias.fill_(math.log(math.expm1(excess)))
     critic = Critic(obs_size, agent.hidden_sizes, norm)
+    flatten_parameters(actor)  # one tensor per net for the update's ops (flat_params.py)
+    flatten_parameters(critic)
     return actor, critic
 
 

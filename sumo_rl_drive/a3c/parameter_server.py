@@ -21,6 +21,7 @@ import torch
 from sumo_rl_drive.a3c.checkpoint import all_finite, load_models_state, models_state
 from sumo_rl_drive.a3c.config import AgentConfig
 from sumo_rl_drive.a3c.shared_models import build_shared_models
+from sumo_rl_drive.a3c.update import set_learner_numerics
 
 Weights = tuple[dict[str, torch.Tensor], dict[str, torch.Tensor]]
 FlatWeights = tuple[np.ndarray, np.ndarray]
@@ -44,7 +45,7 @@ class ParameterServer:
         global_step: int,
         budget: int,
     ) -> None:
-        torch.set_num_threads(1)
+        set_learner_numerics()
         self.models = build_shared_models(agent, obs_size, action_size, seed=0)
         load_models_state(self.models, state)
         self.step, self.budget = global_step, budget

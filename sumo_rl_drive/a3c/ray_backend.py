@@ -25,8 +25,6 @@ import sys
 import time
 from typing import Any
 
-import torch
-
 from sumo_rl_drive.a3c.checkpoint import load_models_state, models_state
 from sumo_rl_drive.a3c.config import AgentConfig
 from sumo_rl_drive.a3c.episodes import EnvContractError
@@ -45,7 +43,7 @@ from sumo_rl_drive.a3c.parameter_server import (
 )
 from sumo_rl_drive.a3c.pool import count_restart
 from sumo_rl_drive.a3c.shared_models import SharedModels
-from sumo_rl_drive.a3c.update import UpdateStats, rollout_gradients
+from sumo_rl_drive.a3c.update import UpdateStats, rollout_gradients, set_learner_numerics
 from sumo_rl_drive.a3c.worker import (
     Rollout,
     RolloutLoop,
@@ -203,7 +201,7 @@ class WorkerActor:
     """A Ray actor around one :class:`RolloutLoop` (wrapped by ``ray.remote`` at run time)."""
 
     def __init__(self, spec: WorkerSpec, server: Any) -> None:
-        torch.set_num_threads(1)
+        set_learner_numerics()
         self.spec = spec
         self.link = RayLink(server, spec.agent.t_max)
         self.loop = RolloutLoop(spec, self.link)

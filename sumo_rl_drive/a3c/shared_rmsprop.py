@@ -10,11 +10,15 @@ It does not check its results: the workers apply only finite gradients (the A3C 
 checks their norm), for which every step stays finite, and the trainer checks the shared
 weights every second and never saves non-finite ones.
 
-The state (``square_avg`` per parameter and a ``step`` count) is created as tensors in
-``__init__`` and moved to shared memory by :meth:`SharedRMSprop.share_memory`, which the
-trainer calls before any worker starts; every worker then steps the same statistics. The
-step count is a tensor (an int would break ``torch.optim``'s state handling) and is only
-informational: the non-centred rule has no bias correction. Workers update without a lock.
+The state (``square_avg`` per parameter, views of one flat tensor per group, and a
+``step`` count) is created as tensors in ``__init__`` and moved to shared memory by
+:meth:`SharedRMSprop.share_memory`, which the trainer calls before any worker starts;
+every worker then steps the same statistics. The step count is a tensor (an int would
+break ``torch.optim``'s state handling) and is only informational: the non-centred rule
+has no bias correction. Workers update without a lock. When the parameters, their
+gradients and the statistics are each one flat tensor (:mod:`.flat_params`:
+``build_models`` nets and the A3C hand-off), a step is five ops in all; otherwise five
+per parameter.
 """
 
 from __future__ import annotations
@@ -22,7 +26,10 @@ from __future__ import annotations
 from collections.abc import Callable, Iterable
 from typing import Any
 
+import numpy as np
 import torch
+
+from sumo_rl_drive.a3c.flat_params import flat_view
 
 
 class SharedRMSprop(torch.optim.Optimizer):
@@ -41,10 +48,16 @@ class SharedRMSprop(torch.optim.Optimizer):
             )
         super().__init__(params, {"lr": lr, "alpha": alpha, "eps": eps})
         for group in self.param_groups:
-            for p in group["params"]:
+            group_params = group["params"]
+            flat = torch.zeros(sum(p.numel() for p in group_params))  # one tensor per group
+            steps = torch.zeros(len(group_params))
+            offset = 0
+            for i, p in enumerate(group_params):
                 state = self.state[p]
-                state["step"] = torch.zeros((), dtype=torch.float32)
-                state["square_avg"] = torch.zeros_like(p, memory_format=torch.preserve_format)
+                state["step"] = steps[i]
+                state["square_avg"] = flat[offset : offset + p.numel()].view_as(p)
+                offset += p.numel()
+        self._scratch: dict[int, torch.Tensor] = {}  # this process's sqrt buffers (not pickled)
 
     def share_memory(self) -> SharedRMSprop:
         """Move every state tensor to shared memory (call before the workers start)."""
@@ -96,14 +109,46 @@ class SharedRMSprop(torch.optim.Optimizer):
                 loss = closure()
         for group in self.param_groups:
             lr, alpha, eps = group["lr"], group["alpha"], group["eps"]
-            for p in group["params"]:
-                if p.grad is None:
-                    continue
-                grad = p.grad
-                state = self.state[p]
-                state["step"].add_(1.0)
-                square_avg = state["square_avg"]
-                square_avg.mul_(alpha).addcmul_(grad, grad, value=1.0 - alpha)
-                avg = square_avg.sqrt().add_(eps)
-                p.addcdiv_(grad, avg, value=-lr)
+            params = group["params"]
+            states = [self.state[p] for p in params]
+            flat_p, flat_g = flat_view(params), flat_view([p.grad for p in params])
+            flat_s = flat_view([s["square_avg"] for s in states])
+            steps = flat_view([s["step"] for s in states])
+            if flat_p is not None and flat_g is not None and flat_s is not None:
+                if steps is not None:  # one op per pass instead of one per tensor
+                    steps.add_(1.0)
+                else:
+                    for s in states:
+                        s["step"].add_(1.0)
+                scratch = self._scratch.get(id(flat_s))
+                if scratch is None or scratch.shape != flat_s.shape:
+                    scratch = self._scratch[id(flat_s)] = torch.empty_like(flat_s)
+                _rmsprop(flat_p, flat_g, flat_s, lr, alpha, eps, scratch)
+                continue
+            for p, s in zip(params, states, strict=True):
+                if p.grad is not None:
+                    s["step"].add_(1.0)
+                    _rmsprop(p, p.grad, s["square_avg"], lr, alpha, eps)
         return loss
+
+    def __setstate__(self, state: dict[str, Any]) -> None:
+        super().__setstate__(state)
+        self._scratch = {}
+
+
+def _rmsprop(
+    param: torch.Tensor,
+    grad: torch.Tensor,
+    square_avg: torch.Tensor,
+    lr: float,
+    alpha: float,
+    eps: float,
+    scratch: torch.Tensor | None = None,
+) -> None:
+    """One step on one tensor (``scratch``: a buffer of its shape for the root)."""
+    square_avg.mul_(alpha).addcmul_(grad, grad, value=1.0 - alpha)
+    avg = torch.empty_like(square_avg) if scratch is None else scratch
+    # numpy's root: torch's takes a slow path on zeros (~12x; the statistics of inputs
+    # and units whose gradient is always 0 are zeros, a third of them in trained nets)
+    np.sqrt(square_avg.numpy(), out=avg.numpy())
+    param.addcdiv_(grad, avg.add_(eps), value=-lr)

@@ -18,21 +18,47 @@ from typing import NamedTuple
 import torch
 from torch import nn
 
+from sumo_rl_drive.a3c.backprop import loss_gradients
 from sumo_rl_drive.a3c.config import AgentConfig
-from sumo_rl_drive.a3c.networks import Actor, Critic, gaussian
-from sumo_rl_drive.a3c.returns import advantages, n_step_returns
+from sumo_rl_drive.a3c.flat_params import flat_view
+from sumo_rl_drive.a3c.networks import Actor, Critic
+from sumo_rl_drive.a3c.returns import n_step_returns
 from sumo_rl_drive.a3c.shared_models import SharedModels
 
 GradHandoff = Callable[[nn.Module, nn.Module], None]
 
 
+def set_learner_numerics() -> None:
+    """For a process that updates the networks: one torch thread (the workers are the
+    parallelism) and float32 denormals flushed to zero. RMSprop statistics of gradients
+    that stop (dead units) decay into the denormal range, where every op on them is ~25x
+    slower (a third of the critic's statistics after 11k updates); flushed, they are 0,
+    which changes no step (``eps`` is added to their root)."""
+    torch.set_num_threads(1)
+    torch.set_flush_denormal(True)
+
+
 def copy_grads_to_shared(local: nn.Module, shared: nn.Module) -> None:
     """Set ``shared``'s gradients to copies of ``local``'s (``None`` where local has none).
 
-    Always copies, so the shared ``.grad`` never aliases a local tensor that
-    ``zero_grad(set_to_none=True)`` would later orphan (docs/design.md, "The A3C hand-off").
+    Always copies, so the shared ``.grad`` never aliases a local tensor that the next
+    update replaces (docs/design.md, "The A3C hand-off"). When both networks are flat
+    (:mod:`.flat_params`), the shared gradients are views of one buffer of this process
+    and the copy is one op.
     """
-    for lp, sp in zip(local.parameters(), shared.parameters(), strict=True):
+    local_params, shared_params = list(local.parameters()), list(shared.parameters())
+    source = flat_view([p.grad for p in local_params])
+    if source is not None and flat_view(shared_params) is not None:
+        target = flat_view([p.grad for p in shared_params])
+        if target is None:  # the first hand-off in this process: one buffer from now on
+            target = torch.empty_like(source)
+            offset = 0
+            for p in shared_params:
+                p.grad = target[offset : offset + p.numel()].view_as(p)
+                offset += p.numel()
+        target.copy_(source)
+        return
+    for lp, sp in zip(local_params, shared_params, strict=True):
         if lp.grad is None:
             sp.grad = None
         elif sp.grad is None or sp.grad.shape != lp.grad.shape:
@@ -45,32 +71,27 @@ def copy_grads_to_shared(local: nn.Module, shared: nn.Module) -> None:
 def sync_local(local: nn.Module, shared: nn.Module) -> None:
     """Copy the shared weights (and buffers: observation statistics) into the local
     network, in place, so views of the local tensors (the acting path's) stay valid."""
-    for lp, sp in zip(local.parameters(), shared.parameters(), strict=True):
-        lp.copy_(sp)
+    local_params, shared_params = list(local.parameters()), list(shared.parameters())
+    target, source = flat_view(local_params), flat_view(shared_params)
+    if target is not None and source is not None and target.shape == source.shape:
+        target.copy_(source)
+    else:
+        for lp, sp in zip(local_params, shared_params, strict=True):
+            lp.copy_(sp)
     for lb, sb in zip(local.buffers(), shared.buffers(), strict=True):
         lb.copy_(sb)
 
 
-def apply_gradients(
-    local: nn.Module,
-    shared: nn.Module,
-    optimizer: torch.optim.Optimizer,
-    max_grad_norm: float | None,
-    handoff: GradHandoff = copy_grads_to_shared,
-) -> None:
-    """Clip ``local``'s gradient norm, hand the gradients to ``shared``, step ``optimizer``."""
-    if max_grad_norm is not None:
-        nn.utils.clip_grad_norm_(local.parameters(), max_grad_norm)
-    handoff(local, shared)
-    optimizer.step()
-
-
-def grad_norm(model: nn.Module, max_norm: float | None) -> float:
-    """The total L2 norm of ``model``'s gradients, before clipping them to ``max_norm`` in
-    place (if set). Non-finite exactly when some gradient element is (the check that an
-    update is safe to apply, one reduction instead of one per tensor)."""
-    limit = math.inf if max_norm is None else max_norm  # inf: the gradients times 1.0
-    return float(nn.utils.clip_grad_norm_(model.parameters(), limit))
+def clip_flat(grads: torch.Tensor, max_norm: float | None) -> float:
+    """The L2 norm of the flat gradient ``grads``, before scaling it in place to
+    ``max_norm`` (if set and exceeded; torch's ``clip_grad_norm_`` rule). Non-finite
+    exactly when some element is: the check that an update is safe to apply."""
+    norm = float(torch.linalg.vector_norm(grads))
+    if max_norm is not None and math.isfinite(norm):
+        coef = max_norm / (norm + 1e-6)
+        if coef < 1.0:
+            grads.mul_(coef)
+    return norm
 
 
 _DUMPS_PER_PROCESS = 3  # rollouts saved for inspection; later skips are only counted
@@ -149,8 +170,10 @@ def a3c_update(
     stats = rollout_gradients(obs, actions, rewards, bootstrap, actor, critic, agent)
     if math.isnan(stats.policy_loss):
         return stats
-    apply_gradients(actor, shared.actor, shared.actor_opt, None, handoff)  # clipped already
-    apply_gradients(critic, shared.critic, shared.critic_opt, None, handoff)
+    handoff(actor, shared.actor)  # clipped already
+    shared.actor_opt.step()
+    handoff(critic, shared.critic)
+    shared.critic_opt.step()
     return stats
 
 
@@ -166,28 +189,17 @@ def rollout_gradients(
     """The rollout's losses and their gradients on the local ``actor`` and ``critic``
     (``.grad``, clipped to ``agent.max_grad_norm``): :func:`a3c_update` without the
     hand-off. A non-finite update is dumped and its stats' losses are NaN (apply nothing)."""
-    returns_np = n_step_returns(rewards, bootstrap, agent.gamma)
-    mean, var = actor(obs)
-    dist = gaussian(mean, var)
-    log_prob = dist.log_prob(actions).sum(-1)
-    entropy = dist.entropy().sum(-1)
-    values = critic(obs)
-    adv = torch.as_tensor(advantages(returns_np, values.detach().numpy()), dtype=torch.float32)
-    returns = torch.as_tensor(returns_np, dtype=torch.float32)
-    policy_loss = -(log_prob * adv).sum() - agent.entropy_beta * entropy.sum()
-    value_loss = agent.value_loss_coef * (returns - values).pow(2).sum()
-    actor.zero_grad()
-    critic.zero_grad()
-    policy_loss.backward()
-    value_loss.backward()
-    norms = (grad_norm(actor, agent.max_grad_norm), grad_norm(critic, agent.max_grad_norm))
-    if not all(math.isfinite(x) for x in (policy_loss.item(), value_loss.item(), *norms)):
+    returns = n_step_returns(rewards, bootstrap, agent.gamma)
+    losses, actor_grads, critic_grads = loss_gradients(
+        obs, actions, returns, actor, critic, agent.entropy_beta, agent.value_loss_coef
+    )
+    norms = (
+        clip_flat(actor_grads, agent.max_grad_norm),
+        clip_flat(critic_grads, agent.max_grad_norm),
+    )
+    if not all(math.isfinite(x) for x in (losses.policy_loss, losses.value_loss, *norms)):
         _dump_rollout(obs, actions, rewards, bootstrap, actor, critic)
         return UpdateStats(math.nan, math.nan, math.nan, *norms)
     return UpdateStats(
-        policy_loss.item(),
-        value_loss.item(),
-        entropy.detach().mean().item(),
-        *norms,
-        values.detach().mean().item(),
+        losses.policy_loss, losses.value_loss, losses.entropy_mean, *norms, losses.value_mean
     )

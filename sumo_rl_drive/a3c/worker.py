@@ -30,7 +30,7 @@ from sumo_rl_drive.a3c.messages import RolloutDone, WorkerExit, WorkerFailed
 from sumo_rl_drive.a3c.networks import Actor, Critic, build_models
 from sumo_rl_drive.a3c.returns import bootstrap_value
 from sumo_rl_drive.a3c.shared_models import SharedModels
-from sumo_rl_drive.a3c.update import a3c_update, sync_local
+from sumo_rl_drive.a3c.update import a3c_update, set_learner_numerics, sync_local
 from sumo_rl_drive.errors import TrainingError
 from sumo_rl_drive.provenance import source_digest
 
@@ -129,7 +129,7 @@ def run_worker(
     """Process entry point: train until the budget or the stop flag, then report and exit."""
     signal.signal(signal.SIGINT, signal.SIG_IGN)  # the trainer handles Ctrl-C and stops us
     signal.signal(signal.SIGTERM, signal.SIG_DFL)  # not the trainer's "stop" (cli: train)
-    torch.set_num_threads(1)
+    set_learner_numerics()
     try:
         _train_loop(spec, shared, counter, stop, queue)
     except Exception as exc:

@@ -61,10 +61,12 @@ def test_evaluations_and_the_best_snapshot_over_a_resume(tmp_path: Path) -> None
     }
     winner = min(results, key=lambda s: (score([results[s]]), s))  # ties: the earlier one
     assert best.progress.global_step == winner
-    train(_config(tmp_path, 4000, resume=True))
+    train(_config(tmp_path, 8000, resume=True))
     more = [int(r["global_step"]) for r in _rows(tmp_path / "evaluations.csv")]
-    assert more[: len(steps)] == steps and more[-1] == 4000
-    assert any(3000 <= s < 4000 for s in more)  # the schedule goes on after the resume
+    assert more[: len(steps)] == steps and more[-1] == 8000
+    # the schedule goes on after the resume (a span of ticks: the toy env is fast enough
+    # for 1,000 steps to pass within one 50 ms supervision tick)
+    assert any(3000 <= s < 8000 for s in more)
 
 
 def test_the_rule_counts_crashes_first_then_return() -> None:

@@ -6,6 +6,7 @@ import pytest
 import torch
 import torch.multiprocessing as mp
 
+from sumo_rl_drive.a3c import shared_rmsprop
 from sumo_rl_drive.a3c.shared_rmsprop import SharedRMSprop
 
 LR, ALPHA, EPS = 1e-2, 0.99, 0.1
@@ -19,21 +20,37 @@ def _params(seed: int) -> list[torch.nn.Parameter]:
     ]
 
 
+def _flat(tensors: list[torch.Tensor]) -> list[torch.Tensor]:
+    """Copies of ``tensors`` as views of one flat tensor (the layout of build_models' nets)."""
+    flat = torch.cat([t.detach().reshape(-1) for t in tensors])
+    sizes = [t.numel() for t in tensors]
+    return [v.view_as(t) for v, t in zip(torch.split(flat, sizes), tensors, strict=True)]
+
+
 def _grads(seed: int, steps: int) -> list[list[torch.Tensor]]:
     g = torch.Generator().manual_seed(seed)
     return [[torch.randn(4, 3, generator=g) * 3, torch.randn(3, generator=g)] for _ in range(steps)]
 
 
 @pytest.mark.parametrize("steps", [1, 5])
-def test_matches_torch_rmsprop(steps: int) -> None:
+@pytest.mark.parametrize("flat", [False, True])
+def test_matches_torch_rmsprop(steps: int, flat: bool, monkeypatch: pytest.MonkeyPatch) -> None:
     ours, ref = _params(0), _params(0)
+    if flat:  # parameters and gradients each one flat tensor: one update op per pass
+        ours = [torch.nn.Parameter(v) for v in _flat(ours)]
     opt = SharedRMSprop(ours, lr=LR, alpha=ALPHA, eps=EPS).share_memory()
     ref_opt = torch.optim.RMSprop(ref, lr=LR, alpha=ALPHA, eps=EPS, foreach=False)
+    calls = []
+    inner = shared_rmsprop._rmsprop
+    monkeypatch.setattr(shared_rmsprop, "_rmsprop", lambda *a: calls.append(1) or inner(*a))
     for grads in _grads(1, steps):
-        for p, q, g in zip(ours, ref, grads, strict=True):
-            p.grad, q.grad = g.clone(), g.clone()
+        for p, g in zip(ours, _flat(grads) if flat else [g.clone() for g in grads], strict=True):
+            p.grad = g
+        for q, g in zip(ref, grads, strict=True):
+            q.grad = g.clone()
         opt.step()
         ref_opt.step()
+    assert len(calls) == steps * (1 if flat else len(ours))
     for p, q in zip(ours, ref, strict=True):
         torch.testing.assert_close(p.detach(), q.detach(), rtol=1e-6, atol=1e-7)
         torch.testing.assert_close(opt.state[p]["square_avg"], ref_opt.state[q]["square_avg"])

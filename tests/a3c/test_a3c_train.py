@@ -298,7 +298,7 @@ def test_workers_csv_has_a_row_per_launch(tmp_path: Path) -> None:
             killed.append(status.worker_pids[0])
             os.kill(status.worker_pids[0], signal.SIGKILL)
 
-    train(TrainConfig(env_factory=make_toy_env, agent=AGENT, out_dir=tmp_path, steps=3000,
+    train(TrainConfig(env_factory=make_toy_env, agent=AGENT, out_dir=tmp_path, steps=30000,
                       workers=2, seed=5, monitor=monitor))  # fmt: skip
     header, rows = _csv(tmp_path / "workers.csv")
     assert header == ["worker", "launch", "node", "pid", "start_wall_s", "end_wall_s", "exit"]

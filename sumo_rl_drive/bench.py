@@ -16,7 +16,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from sumo_rl_drive.builtin import resolve_agent, resolve_scenario
+from sumo_rl_drive.builtin import resolve_agent, resolve_checkpoint, resolve_scenario
 from sumo_rl_drive.env.highway import HighwayCruiseEnv
 from sumo_rl_drive.errors import ConfigError
 from sumo_rl_drive.scenario import load_scenario
@@ -141,18 +141,26 @@ def bench_learner_cli(
 
 
 def bench_breakdown_cli(
-    scenario_file: str | Path, agent_file: str | Path, steps: int, seed: int
+    scenario_file: str | Path,
+    agent_file: str | Path,
+    steps: int,
+    seed: int,
+    checkpoint: str | Path | None = None,
 ) -> int:
-    """Print µs per training step of each part of the worker loop (and as JSON)."""
+    """Print µs per training step of each part of the worker loop (and as JSON); from a
+    checkpoint's agent and state if given (its agent replaces ``agent_file``)."""
     from sumo_rl_drive.a3c.breakdown import PART_LABELS, step_breakdown
+    from sumo_rl_drive.a3c.checkpoint import read_checkpoint
     from sumo_rl_drive.a3c.config import load_agent
     from sumo_rl_drive.sim.bridge import SumoBridge
     from sumo_rl_drive.training import HighwayEnvFactory
 
     _check_counts(steps, seed)
     scenario = load_scenario(resolve_scenario(scenario_file))
-    agent = load_agent(resolve_agent(agent_file))
-    r = step_breakdown(HighwayEnvFactory(scenario), agent, steps, seed, (SumoBridge, "step"))
+    ckpt = read_checkpoint(resolve_checkpoint(checkpoint)) if checkpoint is not None else None
+    agent = ckpt.agent if ckpt is not None else load_agent(resolve_agent(agent_file))
+    factory = HighwayEnvFactory(scenario)
+    r = step_breakdown(factory, agent, steps, seed, (SumoBridge, "step"), ckpt)
     for key, label in PART_LABELS.items():
         print(f"{r[key]:8.1f} µs/step  {label}")
     print(f"{r['total']:8.1f} µs/step  in all ({r['steps_per_s']:.0f} steps/s, one worker)")

@@ -24,7 +24,7 @@ from sumo_rl_drive.cli_parser import (
     RESULT_SCENARIOS,
     Handler,
 )
-from sumo_rl_drive.errors import SumoRlDriveError
+from sumo_rl_drive.errors import ConfigError, SumoRlDriveError
 
 if TYPE_CHECKING:
     from sumo_rl_drive.sim.network import DrivingSide
@@ -121,7 +121,9 @@ def _bench(a: argparse.Namespace) -> int:
     from sumo_rl_drive.bench import bench_breakdown_cli, bench_env, bench_learner_cli
 
     if a.breakdown:
-        return bench_breakdown_cli(a.scenario, a.agent, a.steps, a.seed)
+        return bench_breakdown_cli(a.scenario, a.agent, a.steps, a.seed, a.checkpoint)
+    if a.checkpoint is not None:
+        raise ConfigError("bench: --checkpoint goes with --breakdown")
     if a.learner:
         return bench_learner_cli(a.scenario, a.agent, a.steps, a.seed, a.backend)
     return bench_env(a.scenario, a.steps, a.seed)

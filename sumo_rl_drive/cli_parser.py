@@ -170,6 +170,12 @@ def build_parser(handlers: Mapping[str, Handler]) -> argparse.ArgumentParser:
         help="where a training step's time goes: the worker loop of the agent in this "
         "process, µs per step per part (default: off)",
     )
+    be.add_argument(
+        "--checkpoint",
+        metavar="FILE",
+        help="with --breakdown: start from this checkpoint's agent, weights and optimizer "
+        "statistics (a resumed run's state) instead of fresh networks (default: fresh)",
+    )
     be.set_defaults(func=handlers["bench"])
 
     tr = sub.add_parser("train", help="train A3C headless")

@@ -21,9 +21,11 @@ import torch.multiprocessing as mp
 
 from sumo_rl_drive.a3c import worker
 from sumo_rl_drive.a3c.acting import ActingView
+from sumo_rl_drive.a3c.checkpoint import Checkpoint, restore_shared
 from sumo_rl_drive.a3c.config import AgentConfig
 from sumo_rl_drive.a3c.shared_models import build_shared_models
 from sumo_rl_drive.a3c.update import set_learner_numerics
+from sumo_rl_drive.errors import ConfigError
 
 PART_LABELS = {
     "env_sim": "libsumo: move the ego, simulation step, subscription read",
@@ -42,10 +44,16 @@ def step_breakdown(
     steps: int,
     seed: int = 0,
     bridge_step: tuple[type, str] | None = None,
+    checkpoint: Checkpoint | None = None,
 ) -> dict[str, float]:
     """µs per global step of each part of :data:`PART_LABELS`, plus ``total`` and
     ``steps_per_s``. ``bridge_step`` (class, method) is the env's simulator call inside
-    ``env.step``, split off as ``env_sim``."""
+    ``env.step``, split off as ``env_sim``. With ``checkpoint``, the shared networks and
+    optimizers start from its state (its agent should be ``agent``), as a resumed run.
+
+    Raises:
+        ConfigError: the checkpoint's networks do not fit the env's spaces.
+    """
     env = env_factory(seed)
     obs_size = int(np.prod(env.observation_space.shape or (0,)))
     action_size = int(np.prod(env.action_space.shape or (0,)))
@@ -56,6 +64,13 @@ def step_breakdown(
     times: defaultdict[str, float] = defaultdict(float)
     try:
         shared = build_shared_models(agent, obs_size, action_size, seed)
+        if checkpoint is not None:
+            if (checkpoint.obs_size, checkpoint.action_size) != (obs_size, action_size):
+                raise ConfigError(
+                    f"{checkpoint.path}: observation/action sizes {checkpoint.obs_size}/"
+                    f"{checkpoint.action_size}, the scenario's env has {obs_size}/{action_size}"
+                )
+            restore_shared(checkpoint, shared)
         ctx = mp.get_context("spawn")
         counter, stop = ctx.Value("q", 0, lock=ctx.Lock()), ctx.RawValue("b", 0)
         spec = worker.WorkerSpec(0, seed, env_factory, agent, obs_size, action_size, steps)

@@ -120,9 +120,10 @@ class SharedRMSprop(torch.optim.Optimizer):
                 else:
                     for s in states:
                         s["step"].add_(1.0)
-                scratch = self._scratch.get(id(flat_s))
+                key = flat_s.data_ptr()  # the statistics' memory: one buffer per group
+                scratch = self._scratch.get(key)
                 if scratch is None or scratch.shape != flat_s.shape:
-                    scratch = self._scratch[id(flat_s)] = torch.empty_like(flat_s)
+                    scratch = self._scratch[key] = torch.empty_like(flat_s)
                 _rmsprop(flat_p, flat_g, flat_s, lr, alpha, eps, scratch)
                 continue
             for p, s in zip(params, states, strict=True):

@@ -51,6 +51,7 @@ def test_matches_torch_rmsprop(steps: int, flat: bool, monkeypatch: pytest.Monke
         opt.step()
         ref_opt.step()
     assert len(calls) == steps * (1 if flat else len(ours))
+    assert len(opt._scratch) == (1 if flat else 0)  # one root buffer, reused every step
     for p, q in zip(ours, ref, strict=True):
         torch.testing.assert_close(p.detach(), q.detach(), rtol=1e-6, atol=1e-7)
         torch.testing.assert_close(opt.state[p]["square_avg"], ref_opt.state[q]["square_avg"])

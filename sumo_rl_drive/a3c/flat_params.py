@@ -89,3 +89,26 @@ class GradBuffers:
             p.grad = flat[offset : offset + n].view_as(p)
             offset += n
         return flat
+
+
+def flat_grads(module: nn.Module) -> torch.Tensor | None:
+    """``module``'s gradients as one flat tensor, for a module with flat parameters: the
+    ``.grad`` views it has, or (the first time) views of one new zeroed buffer that stays
+    its gradient memory; ``None`` if its parameters are not flat."""
+    params = list(module.parameters())
+    if flat_view(params) is None:
+        return None
+    grads = flat_view([p.grad for p in params])
+    if grads is None:
+        grads = torch.zeros(sum(p.numel() for p in params), dtype=params[0].dtype)
+        offset = 0
+        for p in params:
+            p.grad = grads[offset : offset + p.numel()].view_as(p)
+            offset += p.numel()
+    return grads
+
+
+def flat_copy(tensors: Sequence[torch.Tensor]) -> torch.Tensor:
+    """``tensors`` as one 1-D tensor: a view if they are one block, else a concatenation."""
+    view = flat_view(tensors)
+    return view if view is not None else torch.cat([t.detach().reshape(-1) for t in tensors])

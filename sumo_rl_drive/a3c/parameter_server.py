@@ -20,6 +20,7 @@ import torch
 
 from sumo_rl_drive.a3c.checkpoint import all_finite, load_models_state, models_state
 from sumo_rl_drive.a3c.config import AgentConfig
+from sumo_rl_drive.a3c.flat_params import flat_copy, flat_grads, flat_view
 from sumo_rl_drive.a3c.shared_models import build_shared_models
 from sumo_rl_drive.a3c.update import set_learner_numerics
 
@@ -29,8 +30,9 @@ FlatWeights = tuple[np.ndarray, np.ndarray]
 ``parameters()`` / ``buffers()`` order, actor first: one pickle each instead of one per
 tensor (:meth:`ParameterServer.flat_weights`, :func:`load_flat`)."""
 """The actor's and the critic's ``state_dict`` (parameters and observation statistics)."""
-Grads = Sequence[torch.Tensor | None]
-"""One network's gradients, in ``parameters()`` order (``None``: no gradient)."""
+Grads = Sequence[torch.Tensor | None] | torch.Tensor
+"""One network's gradients, in ``parameters()`` order (``None``: no gradient), or all of
+them as one flat tensor in that order."""
 
 
 class ParameterServer:
@@ -82,8 +84,7 @@ class ParameterServer:
         if actor_grads is not None and critic_grads is not None:
             for net, grads, opt in ((m.actor, actor_grads, m.actor_opt),
                                     (m.critic, critic_grads, m.critic_opt)):  # fmt: skip
-                for p, g in zip(net.parameters(), grads, strict=True):
-                    p.grad = None if g is None else g.detach().clone()
+                _set_grads(net, grads)
                 opt.step()
 
     def push_flat(
@@ -93,16 +94,12 @@ class ParameterServer:
         :func:`flatten_grads` / :func:`load_flat`: the worker's rollout in, the new weights
         and its next block of ``reserve`` global steps out."""
         m = self.models
-        split = None
+        actor_grads = critic_grads = None
         if grads is not None:
-            tensors = torch.from_numpy(grads)
-            sizes = [p.numel() for net in (m.actor, m.critic) for p in net.parameters()]
-            chunks = iter(torch.split(tensors, sizes))
-            split = [
-                [next(chunks).view_as(p) for p in net.parameters()] for net in (m.actor, m.critic)
-            ]
-        self.apply(split[0] if split else None, split[1] if split else None,
-                   torch.from_numpy(obs))  # fmt: skip
+            n_actor = sum(p.numel() for p in m.actor.parameters())
+            flat = torch.from_numpy(grads)
+            actor_grads, critic_grads = flat[:n_actor], flat[n_actor:]
+        self.apply(actor_grads, critic_grads, torch.from_numpy(obs))
         return self.flat_weights(), *self.reserve(reserve)
 
     def flat_weights(self) -> FlatWeights:
@@ -110,10 +107,10 @@ class ParameterServer:
         observation statistics) in one float64 array."""
         m = self.models
         nets = (m.actor, m.critic)
-        params = [p.detach().reshape(-1) for net in nets for p in net.parameters()]
+        params = [flat_copy(list(net.parameters())) for net in nets]
         buffers = [b.detach().reshape(-1).double() for net in nets for b in net.buffers()]
         return (
-            torch.cat(params).numpy(),
+            torch.cat(params).detach().numpy(),
             torch.cat(buffers).numpy() if buffers else np.zeros(0),
         )
 
@@ -126,15 +123,27 @@ class ParameterServer:
         return models_state(self.models)
 
 
+def _set_grads(net: torch.nn.Module, grads: Grads) -> None:
+    """Copy ``grads`` (per parameter, or one flat tensor) into ``net``'s own ``.grad``."""
+    params = list(net.parameters())
+    if isinstance(grads, torch.Tensor):
+        target = flat_grads(net)
+        if target is not None:
+            target.copy_(grads)
+            return
+        sizes = [p.numel() for p in params]
+        grads = [g.view_as(p) for g, p in zip(torch.split(grads, sizes), params, strict=True)]
+    for p, g in zip(params, grads, strict=True):
+        p.grad = None if g is None else g.detach().clone()
+
+
 def flatten_grads(actor: torch.nn.Module, critic: torch.nn.Module) -> np.ndarray:
     """Both networks' gradients in one float32 array (zeros where a parameter has none)."""
-    return torch.cat(
-        [
-            (p.grad if p.grad is not None else torch.zeros_like(p)).detach().reshape(-1)
-            for net in (actor, critic)
-            for p in net.parameters()
-        ]
-    ).numpy()
+    per_net = [
+        flat_copy([p.grad if p.grad is not None else torch.zeros_like(p) for p in net.parameters()])
+        for net in (actor, critic)
+    ]
+    return torch.cat(per_net).detach().numpy()
 
 
 @torch.no_grad()
@@ -143,9 +152,19 @@ def load_flat(actor: torch.nn.Module, critic: torch.nn.Module, weights: FlatWeig
     params, buffers = (torch.from_numpy(w) for w in weights)
     i = 0
     for net in (actor, critic):
-        for p in net.parameters():
-            p.copy_(params[i : i + p.numel()].view_as(p))
-            i += p.numel()
+        net_params = list(net.parameters())
+        size = sum(p.numel() for p in net_params)
+        flat = flat_view(net_params)
+        if flat is not None:
+            flat.copy_(params[i : i + size])
+        else:
+            for p, chunk in zip(
+                net_params,
+                torch.split(params[i : i + size], [p.numel() for p in net_params]),
+                strict=True,
+            ):
+                p.copy_(chunk.view_as(p))
+        i += size
     j = 0
     for net in (actor, critic):
         for b in net.buffers():

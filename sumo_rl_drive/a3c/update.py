@@ -20,7 +20,7 @@ from torch import nn
 
 from sumo_rl_drive.a3c.backprop import loss_gradients
 from sumo_rl_drive.a3c.config import AgentConfig
-from sumo_rl_drive.a3c.flat_params import flat_view
+from sumo_rl_drive.a3c.flat_params import flat_grads, flat_view
 from sumo_rl_drive.a3c.networks import Actor, Critic
 from sumo_rl_drive.a3c.returns import n_step_returns
 from sumo_rl_drive.a3c.shared_models import SharedModels
@@ -32,8 +32,8 @@ def set_learner_numerics() -> None:
     """For a process that updates the networks: one torch thread (the workers are the
     parallelism) and float32 denormals flushed to zero. RMSprop statistics of gradients
     that stop (dead units) decay into the denormal range, where every op on them is ~25x
-    slower (a third of the critic's statistics after 11k updates); flushed, they are 0,
-    which changes no step (``eps`` is added to their root)."""
+    slower (69 % of the actor's, 75 % of the critic's in the shipped highway policy's
+    checkpoint); flushed, they are 0, which changes no step (``eps`` is added to the root)."""
     torch.set_num_threads(1)
     torch.set_flush_denormal(True)
 
@@ -48,14 +48,8 @@ def copy_grads_to_shared(local: nn.Module, shared: nn.Module) -> None:
     """
     local_params, shared_params = list(local.parameters()), list(shared.parameters())
     source = flat_view([p.grad for p in local_params])
-    if source is not None and flat_view(shared_params) is not None:
-        target = flat_view([p.grad for p in shared_params])
-        if target is None:  # the first hand-off in this process: one buffer from now on
-            target = torch.empty_like(source)
-            offset = 0
-            for p in shared_params:
-                p.grad = target[offset : offset + p.numel()].view_as(p)
-                offset += p.numel()
+    target = flat_grads(shared) if source is not None else None
+    if source is not None and target is not None and target.shape == source.shape:
         target.copy_(source)
         return
     for lp, sp in zip(local_params, shared_params, strict=True):

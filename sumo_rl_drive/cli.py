@@ -177,7 +177,22 @@ def _stoppable() -> Iterator[None]:
 def _report(a: argparse.Namespace) -> int:
     from sumo_rl_drive.report.run_report import write_report
 
-    for path in write_report(Path(a.dir)):
+    if a.compare is not None:
+        from sumo_rl_drive.report.plots import compare_runs
+
+        out = Path(a.compare)
+        if out.suffix.lower() != ".png":
+            raise ConfigError(f"--compare: {out} should be a .png file")
+        try:
+            table = compare_runs([Path(d) for d in a.dir], out)
+        except FileNotFoundError as e:
+            raise ConfigError(f"report --compare: {e}") from e
+        print(table.to_string(float_format=lambda x: f"{x:.1f}"))
+        print(out)
+        return 0
+    if len(a.dir) != 1:
+        raise ConfigError("report: one folder (several only with --compare PNG)")
+    for path in write_report(Path(a.dir[0])):
         print(path)
     return 0
 

@@ -284,7 +284,16 @@ def build_parser(handlers: Mapping[str, Handler]) -> argparse.ArgumentParser:
 
     rep = sub.add_parser("report", help="PNG plots of a training or evaluation folder")
     rep.add_argument(
-        "dir", metavar="DIR", help="a `train --out` or `evaluate --out` folder (required)"
+        "dir",
+        metavar="DIR",
+        nargs="+",
+        help="a `train --out` or `evaluate --out` folder (required; several with --compare)",
+    )
+    rep.add_argument(
+        "--compare",
+        metavar="PNG",
+        help="instead: the learning curves of the `train --out` folders DIR ... in one plot "
+        "(mean return per 50,000 steps), written to PNG and beside it as CSV",
     )
     rep.set_defaults(func=handlers["report"])
 

@@ -145,3 +145,36 @@ def _save(fig: Figure, path: Path) -> Path:
     with atomic_open(path) as f:
         fig.savefig(f, format="png")
     return path
+
+
+def compare_runs(run_dirs: list[Path], out: Path, bin_steps: int = 50_000) -> pd.DataFrame:
+    """Several runs' learning curves in one plot: the mean return of the episodes that
+    ended in each ``bin_steps`` window of global steps, one line per run (labelled by its
+    folder name). Writes ``out`` (PNG) and the same table beside it as CSV; returns the
+    table (index: the bin's last global step, a column per run).
+
+    Raises:
+        FileNotFoundError: a folder has no ``episodes.csv`` with episodes in it.
+    """
+    curves = {}
+    for run in run_dirs:
+        df = _read(run / EPISODES)
+        if not ({"global_step", "return"} <= set(df.columns) and len(df)):
+            raise FileNotFoundError(f"{run}: no episodes in {EPISODES}")
+        bins = ((df["global_step"] - 1) // bin_steps + 1) * bin_steps
+        curves[run.name] = df.groupby(bins)["return"].mean()
+    table = pd.DataFrame(curves)
+    table.index.name = "global_step"
+    fig, ax = _figure()
+    for name in table.columns:
+        ax.plot(table.index, table[name], marker=".", label=name)
+    ax.legend(loc="best", fontsize="small")
+    ax.set(
+        xlabel="global step",
+        ylabel=f"mean episode return per {bin_steps:,} steps",
+        title="Learning curves",
+    )
+    _save(fig, out)
+    with atomic_open(out.with_suffix(".csv"), "w") as f:
+        table.to_csv(f, float_format="%.3f")
+    return table

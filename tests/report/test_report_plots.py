@@ -2,13 +2,15 @@
 
 from __future__ import annotations
 
+import math
 from pathlib import Path
 
 import pytest
 
 from sumo_rl_drive.a3c.episodes import EPISODE_COLUMNS
 from sumo_rl_drive.a3c.run_stats import PROGRESS_COLUMNS
-from sumo_rl_drive.report.plots import plot_training
+from sumo_rl_drive.cli import main
+from sumo_rl_drive.report.plots import compare_runs, plot_training
 
 PNG_MAGIC = b"\x89PNG\r\n\x1a\n"
 
@@ -69,3 +71,39 @@ def test_learner_and_evaluation_curves(tmp_path: Path) -> None:
     paths = plot_training(tmp_path)
     assert [p.name for p in paths] == ["return.png", "collisions.png", "learner.png"]
     assert all(p.read_bytes()[:8] == PNG_MAGIC and p.stat().st_size > 5000 for p in paths)
+
+
+def test_compare_bins_each_run_and_writes_png_and_csv(tmp_path: Path) -> None:
+    runs = [tmp_path / "a", tmp_path / "b"]
+    for run in runs:
+        run.mkdir()
+        _write_run(run)  # episodes end at steps 25 .. 1000, return i * 0.5
+    (runs[1] / "episodes.csv").write_text(
+        ",".join(EPISODE_COLUMNS) + "\n0,1,300,25,2.5,7.0,time_limit,0,100.0,0.1\n"
+    )
+    out = tmp_path / "cmp.png"
+    table = compare_runs(runs, out, bin_steps=500)
+    assert list(table.columns) == ["a", "b"] and list(table.index) == [500, 1000]
+    # run a: steps 25..500 are i = 1..20 (mean return 5.25), 525..1000 are i = 21..40
+    assert table.loc[500, "a"] == pytest.approx(5.25) and table.loc[1000, "a"] == 15.25
+    assert table.loc[500, "b"] == 7.0 and math.isnan(table.loc[1000, "b"])
+    assert out.read_bytes()[:8] == PNG_MAGIC
+    assert (tmp_path / "cmp.csv").read_text().splitlines()[0] == "global_step,a,b"
+    with pytest.raises(FileNotFoundError, match="no episodes"):
+        compare_runs([tmp_path / "missing"], out)
+
+
+def test_report_cli_compare_and_its_errors(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    run = tmp_path / "run"
+    run.mkdir()
+    _write_run(run)
+    out = tmp_path / "cmp.png"
+    assert main(["report", "--compare", str(out), str(run)]) == 0
+    assert out.is_file() and str(out) in capsys.readouterr().out
+    assert main(["report", str(run), str(run)]) == 2  # several folders need --compare
+    assert main(["report", "--compare", str(tmp_path / "cmp.svg"), str(run)]) == 2
+    assert main(["report", "--compare", str(out), str(tmp_path / "none")]) == 2
+    err = capsys.readouterr().err
+    assert "one folder" in err and ".png" in err and "no episodes" in err

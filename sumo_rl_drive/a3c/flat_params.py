@@ -82,13 +82,8 @@ class GradBuffers:
             size = sum(p.numel() for p in params)
             pair = self._buffers[module] = [torch.empty(size) for _ in range(2)]
         pair.reverse()
-        flat = pair[0]
-        offset = 0
-        for p in params:
-            n = p.numel()
-            p.grad = flat[offset : offset + n].view_as(p)
-            offset += n
-        return flat
+        _point_grads(params, pair[0])
+        return pair[0]
 
 
 def flat_grads(module: nn.Module) -> torch.Tensor | None:
@@ -101,11 +96,16 @@ def flat_grads(module: nn.Module) -> torch.Tensor | None:
     grads = flat_view([p.grad for p in params])
     if grads is None:
         grads = torch.zeros(sum(p.numel() for p in params), dtype=params[0].dtype)
-        offset = 0
-        for p in params:
-            p.grad = grads[offset : offset + p.numel()].view_as(p)
-            offset += p.numel()
+        _point_grads(params, grads)
     return grads
+
+
+def _point_grads(params: Sequence[torch.Tensor], flat: torch.Tensor) -> None:
+    """Make each parameter's ``.grad`` the view of ``flat`` at its place, in order."""
+    offset = 0
+    for p in params:
+        p.grad = flat[offset : offset + p.numel()].view_as(p)
+        offset += p.numel()
 
 
 def flat_copy(tensors: Sequence[torch.Tensor]) -> torch.Tensor:

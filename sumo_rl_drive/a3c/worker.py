@@ -23,7 +23,7 @@ import gymnasium
 import numpy as np
 import torch
 
-from sumo_rl_drive.a3c.acting import ActingView
+from sumo_rl_drive.a3c.acting import ActingView, ValueView
 from sumo_rl_drive.a3c.config import AgentConfig
 from sumo_rl_drive.a3c.episodes import EnvContractError, EpisodeTracker
 from sumo_rl_drive.a3c.messages import RolloutDone, WorkerExit, WorkerFailed
@@ -249,6 +249,7 @@ class RolloutLoop:
         self.noise = np.random.default_rng(spec.seed)  # the action noise, this worker's own
         self.actor, self.critic = build_models(spec.obs_size, spec.action_size, spec.agent)
         self.act = ActingView(self.actor)
+        self.value = ValueView(self.critic)
         self.env = spec.env_factory(spec.seed)
         try:
             self.low, self.high = _check_spaces(self.env, spec)
@@ -276,6 +277,7 @@ class RolloutLoop:
         spec, link, env, agent = self.spec, self.link, self.env, self.agent
         link.pull(self.actor, self.critic)
         self.act.refresh()
+        self.value.refresh()
         obs = self.obs
         obs_list: list[np.ndarray] = []
         act_list: list[np.ndarray] = []
@@ -290,8 +292,9 @@ class RolloutLoop:
             mean, var = self.act(obs_now)
             z = self.noise.standard_normal(mean.shape, dtype=np.float32)
             raw = mean + np.sqrt(var) * z  # the sample; the env gets it clipped
-            obs, reward, terminated, truncated, info = env.step(np.clip(raw, self.low, self.high))
-            if not (np.all(np.isfinite(obs)) and math.isfinite(float(reward))):
+            clipped = np.minimum(np.maximum(raw, self.low), self.high)  # np.clip's wrapper: ~4 µs
+            obs, reward, terminated, truncated, info = env.step(clipped)
+            if not (np.isfinite(obs).all() and math.isfinite(float(reward))):
                 raise EnvContractError(f"env returned a non-finite obs or reward {reward!r}")
             obs_list.append(obs_now)
             act_list.append(raw)
@@ -302,8 +305,7 @@ class RolloutLoop:
                 ended = True
                 break
         if rewards:
-            with torch.no_grad():
-                v_last = float(self.critic(torch.as_tensor(obs, dtype=torch.float32)))
+            v_last = 0.0 if terminated else self.value(np.asarray(obs, dtype=np.float32))
             rollout = Rollout(
                 torch.from_numpy(np.stack(obs_list)),
                 torch.from_numpy(np.stack(act_list)),

@@ -7,7 +7,7 @@ import pytest
 import torch
 from helpers import shared_models
 
-from sumo_rl_drive.a3c.acting import ActingView
+from sumo_rl_drive.a3c.acting import ActingView, ValueView
 from sumo_rl_drive.a3c.config import AgentConfig
 from sumo_rl_drive.a3c.networks import build_models
 from sumo_rl_drive.a3c.update import sync_local
@@ -63,3 +63,21 @@ def test_the_view_follows_the_weights_without_a_copy() -> None:
     after = view(obs)[0]
     assert not np.allclose(before, after)
     np.testing.assert_allclose(after, _torch_action(actor, obs, np.zeros(2, np.float32)), 1e-6)
+
+
+@pytest.mark.parametrize("obs_normalization", [False, True])
+def test_the_value_view_gives_the_torch_critics_value(obs_normalization: bool) -> None:
+    agent = AgentConfig(hidden_sizes=(500, 500), obs_normalization=obs_normalization)
+    _, critic = build_models(54, 2, agent)
+    rng = np.random.default_rng(1)
+    with torch.no_grad():
+        for p in critic.parameters():
+            p.add_(torch.as_tensor(rng.normal(0, 0.05, p.shape), dtype=torch.float32))
+    if critic.obs_norm is not None:
+        critic.obs_norm.update(torch.as_tensor(rng.normal(0.3, 2.0, (40, 54))))
+    view = ValueView(critic)
+    for _ in range(50):
+        obs = rng.uniform(-5, 5, 54).astype(np.float32)
+        with torch.no_grad():
+            want = float(critic(torch.as_tensor(obs)))
+        assert view(obs) == pytest.approx(want, rel=1e-5, abs=1e-5)

@@ -37,6 +37,7 @@ from sumo_rl_drive.a3c.messages import (
 )
 from sumo_rl_drive.a3c.networks import Actor, Critic
 from sumo_rl_drive.a3c.parameter_server import (
+    FlatWeights,
     ParameterServer,
     flatten_grads,
     load_flat,
@@ -137,7 +138,9 @@ class RayLink:
     The call does not block the worker: the next rollout starts on the new weights if
     they are back when it starts, else on the weights it has (at most one update old, as
     a Hogwild worker's can be); a worker waits only for step numbers, and for its last
-    update before it sends the next.
+    update before it sends the next. Weights that arrive during a rollout (with the step
+    numbers it waited for) are held until the next :meth:`pull`: a rollout acts on, and
+    its gradients are computed on, the one set of weights it started with, as in A3C.
     """
 
     def __init__(self, server: Any, block: int) -> None:
@@ -147,24 +150,26 @@ class RayLink:
         self.asked = False  # whether that call reserves steps
         self.outbox: list[Message] = []
         self.budget_left = True
-        self.nets: tuple[Actor, Critic] | None = None
+        self.held: FlatWeights | None = None  # weights that came back during a rollout
 
     def pull(self, actor: Actor, critic: Critic) -> None:
         ray = import_ray()
-        self.nets = (actor, critic)
         if self.pending is None and not self.steps and self.budget_left:  # the first rollout
-            load_flat(actor, critic, ray.get(self.server.flat_weights.remote()))
+            self.held = ray.get(self.server.flat_weights.remote())
         elif self.pending is not None:
             ready, _ = ray.wait([self.pending], timeout=0)
             if ready:
                 self._collect()
+        if self.held is not None:
+            load_flat(actor, critic, self.held)
+            self.held = None
 
     def _collect(self) -> None:
-        """Take the pending call's result: load its weights, keep its steps."""
+        """Take the pending call's result: hold its weights for the next pull, keep its
+        steps."""
         weights, first, count = import_ray().get(self.pending)
         self.pending = None
-        if self.nets is not None:
-            load_flat(*self.nets, weights)
+        self.held = weights
         if self.asked:
             self.steps = list(range(first + count - 1, first - 1, -1)) + self.steps
             self.budget_left = count > 0

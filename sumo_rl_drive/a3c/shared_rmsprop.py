@@ -114,12 +114,13 @@ class SharedRMSprop(torch.optim.Optimizer):
             flat_p, flat_g = flat_view(params), flat_view([p.grad for p in params])
             flat_s = flat_view([s["square_avg"] for s in states])
             steps = flat_view([s["step"] for s in states])
-            if flat_p is not None and flat_g is not None and flat_s is not None:
-                if steps is not None:  # one op per pass instead of one per tensor
-                    steps.add_(1.0)
-                else:
-                    for s in states:
-                        s["step"].add_(1.0)
+            if (
+                flat_p is not None
+                and flat_g is not None
+                and flat_s is not None
+                and steps is not None
+            ):
+                steps.add_(1.0)  # one op per pass instead of one per tensor
                 key = flat_s.data_ptr()  # the statistics' memory: one buffer per group
                 scratch = self._scratch.get(key)
                 if scratch is None or scratch.shape != flat_s.shape:

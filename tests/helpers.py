@@ -191,6 +191,7 @@ def stand_in_env(
         surroundings=surroundings(ego, ego_len, lane, cars),
         params=SimpleNamespace(length=ego_len),
         episode_steps=5,
+        action_frame="vehicle",
         action_for=lambda a_x, a_y: (a_x / 3.0, a_y / 6.0),
         lateral_accel_of=lambda action: float(np.clip(action[1], -1, 1)) * 6.0,
     )

@@ -123,9 +123,11 @@ class AgentConfig(BaseModel):
     )
     action_frame: ActionFrame = Field(
         default="vehicle",
-        description="Frame of the policy's lateral action (see HighwayCruiseEnv): 'vehicle' "
-        "(the paper's, a_y = 0 drives straight on) or 'road' (a_y = 0 follows the road's "
-        "curve). Part of the policy: evaluation builds the env with the checkpoint's frame.",
+        description="Frame of the policy's lateral action (sumo_rl_drive/env/settings.py): "
+        "'vehicle' (the paper's, a_y = 0 drives straight on), 'road' (a_y = 0 follows the "
+        "road's curve) or 'lane' (a_y is the track position the env's lane controller "
+        "steers to). Part of the policy: evaluation builds the env with the checkpoint's "
+        "frame.",
     )
     ray_angles_deg: tuple[float, ...] | None = Field(
         default=None,

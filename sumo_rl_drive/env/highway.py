@@ -38,11 +38,17 @@ from sumo_rl_drive.scenario_set import ScenarioSet, as_set, load_scenario_or_set
 from sumo_rl_drive.sim.bridge import Snapshot, SumoBridge
 from sumo_rl_drive.sim.cars import CAR_LENGTH_M, CAR_WIDTH_M, centre_of
 from sumo_rl_drive.sim.footprint import lateral_extent, overlap
-from sumo_rl_drive.sim.road import road_geometry
+from sumo_rl_drive.sim.road import Projection, road_geometry
 from sumo_rl_drive.sim.routes import TrafficPlan, plan_traffic
 from sumo_rl_drive.units import KMH_PER_MS
 from sumo_rl_drive.vehicle.controller import EgoVehicle
 from sumo_rl_drive.vehicle.model import KinematicBicycle, VehicleState
+
+
+LANE_KP, LANE_KD = 0.6, 1.6
+"""The lane frame's PD on the offset [1/s²] and its rate [1/s]: the ``keep-lane`` rule's
+gains (:class:`~sumo_rl_drive.policies.keep_lane.LaneKeepingDriver`), a little over
+critically damped (poles at -0.6 and -1.0 /s: a 3.5 m lane change settles in ~6 s)."""
 
 
 class HighwayCruiseEnv(gym.Env[np.ndarray, np.ndarray]):
@@ -84,7 +90,8 @@ class HighwayCruiseEnv(gym.Env[np.ndarray, np.ndarray]):
         baseline): actions are ignored and the step is scored with SUMO's motion.
 
         ``action_frame``: what the lateral action means (:mod:`sumo_rl_drive.env.settings`;
-        ``"road"`` is a curvature feed-forward, as lateral controllers of real cars have).
+        ``"road"`` is a curvature feed-forward, as lateral controllers of real cars have;
+        ``"lane"`` a track position held by the env's lane controller).
         ``info["accel_y"]`` and the reward see the total.
 
         ``ray_angles_deg``: the observation's edge-ray fan [deg, + to the left]
@@ -138,6 +145,7 @@ class HighwayCruiseEnv(gym.Env[np.ndarray, np.ndarray]):
             raise ValueError(f"action_frame {action_frame!r}: allowed {ACTION_FRAMES}")
         self.action_frame = action_frame
         self._ring_s = 0.0  # the ego's ring coordinate at the last observation [m]
+        self._proj: Projection | None = None  # the ego's projection at the last observation
         self._use_road(self.scenario)
         self.max_steps = self.scenario.episode.max_steps
         self.bridge = SumoBridge(
@@ -201,12 +209,11 @@ class HighwayCruiseEnv(gym.Env[np.ndarray, np.ndarray]):
         if not (math.isfinite(u_x) and math.isfinite(u_y)):
             raise ValueError(f"action must be finite, got {[u_x, u_y]}")
         a_x = min(max(u_x, -1.0), 1.0) * self._scale_x  # clipped to [-1, 1], then [m/s²]
-        a_y = min(max(u_y, -1.0), 1.0) * self._scale_y
         if self.sumo_drives_ego:
             snap = self.bridge.step(0.0, 0.0, 0.0)
             a_x, a_y = self._adopt_sumo_ego(snap)
         else:
-            a_y += self.frame_lateral_accel()
+            a_y = self._lateral_accel(min(max(u_y, -1.0), 1.0))
             state = self.ego.step(a_x, a_y, self.dt)
             snap = self.bridge.step(state.x, state.y, state.yaw)
         self._steps += 1
@@ -237,7 +244,7 @@ class HighwayCruiseEnv(gym.Env[np.ndarray, np.ndarray]):
         geometry = self.geometry
         # after the first step the car is within a few metres of where it was
         proj = geometry.project(state.x, state.y, self._ring_s if self._steps else None)
-        self._ring_s = proj.s
+        self._ring_s, self._proj = proj.s, proj
         p = geometry.lane_offset(proj.d)
         lane = 0 if p < 0 else 1
         length = self.params.length
@@ -307,7 +314,11 @@ class HighwayCruiseEnv(gym.Env[np.ndarray, np.ndarray]):
         self.geometry = road_geometry(member.network_path)
         self.lateral_sign = lateral_sign(self.geometry)  # +1 left-hand, -1 right-hand
         self._scale_y = self.lateral_sign * float(member.ego.action_scale.accel_y)  # to the left
-        self._curvature = self.geometry.curvature_table() if self.action_frame == "road" else None
+        self._curvature = (
+            None if self.action_frame == "vehicle" else self.geometry.curvature_table()
+        )
+        # the lane frame's a_y = ±1: the track position where the car's side meets the edge
+        self._lane_reach = 1.0 - self.params.width / (2.0 * self.geometry.half_width)
         edges = self._preview_edges
         self._preview = None if edges is None else CurvaturePreview(self.geometry, edges)
 
@@ -325,9 +336,11 @@ class HighwayCruiseEnv(gym.Env[np.ndarray, np.ndarray]):
         return a_x, a_y
 
     def frame_lateral_accel(self) -> float:
-        """What the action frame adds to the scaled ``a_y`` now [m/s², + to the left]: the
-        road's ``v²·κ`` at the ego in the road frame, 0 in the vehicle frame. (Read further
-        ahead, the turn-in starts early and the car cuts into the inside lane.)"""
+        """What the road and lane frames add to the lateral action now [m/s², + to the
+        left]: the road's ``v²·κ`` at the ego (0 in the vehicle frame). (Read further
+        ahead, the turn-in starts early and the car cuts into the inside lane; in the lane
+        frame on the 200 m ring at 110 km/h, 0.1 s ahead tracks the lane centre within
+        0.3 m, at the ego within 0.11 m.)"""
         if self._curvature is None:
             return 0.0
         s_table, k_table = self._curvature
@@ -335,20 +348,48 @@ class HighwayCruiseEnv(gym.Env[np.ndarray, np.ndarray]):
         k = np.interp(self._ring_s, s_table, k_table, period=self.geometry.length)
         return v * v * float(k)
 
+    def _lane_state(self) -> tuple[float, float]:
+        """The ego's lateral offset ``d`` [m] and how fast it grows [m/s], + to the left."""
+        if self._proj is None:
+            raise RuntimeError("call reset() before step()")
+        st = self.ego.state
+        d_dot = st.speed * math.sin(st.yaw + st.beta - self._proj.road_heading)
+        return self._proj.d, d_dot
+
+    def _lateral_accel(self, u_y: float) -> float:
+        """The lateral acceleration [m/s², ego frame, + to the left] that the clipped
+        action ``u_y`` asks for now, in the env's action frame."""
+        if self.action_frame != "lane":
+            return u_y * self._scale_y + self.frame_lateral_accel()
+        d, d_dot = self._lane_state()
+        g = self.geometry
+        target = u_y * self._lane_reach * g.half_width * g.passing_sign  # p to d [m]
+        limit = abs(self._scale_y)
+        pd = -LANE_KP * (d - target) - LANE_KD * d_dot
+        return self.frame_lateral_accel() + min(max(pd, -limit), limit)
+
     def action_for(self, a_x: float, a_y: float) -> tuple[float, float]:
         """The action, unclipped, that asks for ``(a_x, a_y)`` now [m/s², ego frame, ``a_y``
         + to the left]: the inverse of :meth:`step`'s scaling (the action frame's share
-        taken off ``a_y``, which is mirrored in right-hand traffic)."""
+        taken off ``a_y``, which is mirrored in right-hand traffic; in the lane frame the
+        track position whose lane controller output is ``a_y``, where it is not clipped)."""
+        u_x = a_x / float(self.action_scale[0])
+        if self.action_frame == "lane":
+            d, d_dot = self._lane_state()
+            pd = a_y - self.frame_lateral_accel()
+            return u_x, self.lane_action(d + (pd + LANE_KD * d_dot) / LANE_KP)
         a_y -= self.frame_lateral_accel()
-        return a_x / float(self.action_scale[0]), self.lateral_sign * a_y / float(
-            self.action_scale[1]
-        )
+        return u_x, self.lateral_sign * a_y / float(self.action_scale[1])
+
+    def lane_action(self, d: float) -> float:
+        """The lane frame's lateral action, unclipped, that steers to the lateral offset
+        ``d`` [m from the centre line, + to the left]."""
+        return self.geometry.lane_offset(d) / self._lane_reach
 
     def lateral_accel_of(self, action: np.ndarray) -> float:
         """The lateral acceleration [m/s², ego frame, + to the left] that ``step(action)``
         would ask for now, the action frame's share included."""
-        u_y = min(max(float(action[1]), -1.0), 1.0)
-        return u_y * self._scale_y + self.frame_lateral_accel()
+        return self._lateral_accel(min(max(float(action[1]), -1.0), 1.0))
 
     def _overlaps(
         self,

@@ -32,7 +32,7 @@ import numpy as np
 
 from sumo_rl_drive.env.highway import HighwayCruiseEnv
 from sumo_rl_drive.env.observation import Surroundings
-from sumo_rl_drive.policies.keep_lane import LaneKeepingDriver, lateral_speed
+from sumo_rl_drive.policies.keep_lane import LaneKeepingDriver, action_toward_lane, lateral_speed
 from sumo_rl_drive.sim.cars import CAR_LENGTH_M
 from sumo_rl_drive.sim.road import Projection, RoadGeometry
 from sumo_rl_drive.units import MS_PER_KMH
@@ -72,7 +72,8 @@ class CruiseDriver:
 
     def act(self, env: HighwayCruiseEnv) -> np.ndarray:
         """The action in [-1, 1]² for :meth:`accelerations`."""
-        return np.clip(env.action_for(*self.accelerations(env)), -1.0, 1.0).astype(np.float32)
+        a_x, a_y = self.accelerations(env)
+        return action_toward_lane(env, a_x, a_y, self.target or 0)
 
     def accelerations(self, env: HighwayCruiseEnv) -> tuple[float, float]:
         """Desired (a_x, a_y) in the ego's local frame [m/s²]."""

@@ -84,9 +84,8 @@ class CutInGuard:
         if lane is None:
             return action
         self.overrides += 1
-        keep_x, u_y = env.action_for(*self.keep[lane].accelerations(env))
-        u_x = min(float(action[0]), keep_x)
-        return np.clip(np.array([u_x, u_y]), -1.0, 1.0).astype(np.float32)
+        keep = self.keep[lane].act(env)
+        return np.array([min(float(action[0]), keep[0]), keep[1]], np.float32)
 
 
 class GuardedTraining(gymnasium.Wrapper[Any, Any, Any, Any]):

@@ -65,4 +65,14 @@ class LaneKeepingDriver:
 
     def act(self, env: HighwayCruiseEnv) -> np.ndarray:
         """The action in [-1, 1]² that asks the env for :meth:`accelerations`."""
-        return np.clip(env.action_for(*self.accelerations(env)), -1.0, 1.0).astype(np.float32)
+        return action_toward_lane(env, *self.accelerations(env), self.lane)
+
+
+def action_toward_lane(env: HighwayCruiseEnv, a_x: float, a_y: float, lane: int) -> np.ndarray:
+    """The action in [-1, 1]² for ``(a_x, a_y)`` [m/s², ego frame], a rule driver's wish
+    that steers to ``lane``'s centre: in the env's lane frame the lateral action names
+    that centre (the env's lane controller steers), in the others it asks for ``a_y``."""
+    u_x, u_y = env.action_for(a_x, a_y)
+    if env.action_frame == "lane":
+        u_y = env.lane_action(env.geometry.lane_centre_d(lane))
+    return np.clip([u_x, u_y], -1.0, 1.0).astype(np.float32)

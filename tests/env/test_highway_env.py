@@ -23,7 +23,7 @@ from typing import Any
 import gymnasium
 import numpy as np
 import pytest
-from helpers import LEFT_NET, ROOT
+from helpers import LEFT_NET, RIGHT_NET, ROOT
 
 from sumo_rl_drive import ENV_ID
 from sumo_rl_drive.env.highway import HighwayCruiseEnv
@@ -70,12 +70,13 @@ def fixed_start(
     traveling: float = 0.0,
     passing: float = 0.0,
     length_s: float = 200.0,
+    net: Path = LEFT_NET,
 ) -> Scenario:
     """A scenario with the ego's start fixed (the south straight runs from s = 0 to 256 m)
     and a fixed density per lane [cars/km]."""
     raw = {
         "name": "fixed",
-        "network": {"file": str(LEFT_NET), "driving_side": "left"},
+        "network": {"file": str(net), "driving_side": "left" if net == LEFT_NET else "right"},
         "traffic": {
             "traveling": {"speed_kmh": 90, "density_per_km": traveling},
             "passing": {"speed_kmh": 130, "density_per_km": passing},
@@ -321,6 +322,51 @@ def test_action_frame_on_the_east_curve(make, frame):
         assert 320.0 < info["ring_s"] < 500.0  # well into the curve
         v = info["speed_kmh"] / 3.6
         assert info["accel_y"] == pytest.approx(v * v / 200.0, rel=0.05)
+
+
+@pytest.mark.parametrize("net", [LEFT_NET, RIGHT_NET], ids=["left", "right"])
+def test_lane_frame_holds_a_line_and_changes_lane(make, net):
+    """In the lane frame a_y is the track position to hold: held at the traveling lane's
+    centre (p = -0.5; p is the paper's track position, ±1 at the edges), at 100 km/h, it
+    drives through a 200 m curve and the straight after it within 0.12 m of it; switched
+    to the passing lane's centre it moves over, overshooting by less than 0.2 m."""
+    # no traffic, 56 m before the east curve
+    env = make(fixed_start(position_m=200.0, net=net), action_frame="lane").unwrapped
+    env.reset(seed=3)
+    reach = 1.0 - env.params.width / (2 * env.geometry.half_width)
+    offsets = []
+    for k in range(600):
+        p_target = -0.5 if k < 300 else 0.5
+        _, _, term, trunc, info = env.step(np.array([0.0, p_target / reach], np.float32))
+        assert not term, info
+        offsets.append(info["lane_offset"])
+    p = np.array(offsets) * env.geometry.half_width  # [m] from the road's centre line
+    assert np.max(np.abs(p[:300] + 1.75)) < 0.12
+    assert p[300:].max() < 1.75 + 0.2
+    assert np.max(np.abs(p[400:] - 1.75)) < 0.2
+
+
+def test_lane_frame_action_for_inverts_the_lane_controller(make):
+    """``action_for`` gives the track position whose controller output is the asked
+    lateral acceleration (where it is not clipped), and ``lateral_accel_of`` reads it
+    back; the cruise rule's lateral action is its target lane's centre."""
+    from sumo_rl_drive.policies.cruise import CruiseDriver
+
+    env = make(str(ROOT / "routes" / "highway.yaml"), action_frame="lane").unwrapped
+    env.reset(seed=5)
+    rule = CruiseDriver()
+    reach = 1.0 - env.params.width / (2 * env.geometry.half_width)
+    rng = np.random.default_rng(0)
+    for _ in range(200):
+        a_y = float(rng.uniform(-2.0, 2.0))
+        u_x, u_y = env.action_for(1.0, a_y)
+        if abs(u_y) < 1.0:
+            assert env.lateral_accel_of(np.array([u_x, u_y])) == pytest.approx(a_y, abs=1e-9)
+        action = rule.act(env)
+        target = rule.target or 0
+        assert action[1] == pytest.approx((-0.5 if target == 0 else 0.5) / reach, abs=1e-6)
+        _, _, term, trunc, _ = env.step(action)
+        assert not (term or trunc)
 
 
 def test_the_ray_fan_is_an_env_setting(make):

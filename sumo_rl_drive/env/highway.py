@@ -44,7 +44,6 @@ from sumo_rl_drive.units import KMH_PER_MS
 from sumo_rl_drive.vehicle.controller import EgoVehicle
 from sumo_rl_drive.vehicle.model import KinematicBicycle, VehicleState
 
-
 LANE_KP, LANE_KD = 0.6, 1.6
 """The lane frame's PD on the offset [1/s²] and its rate [1/s]: the ``keep-lane`` rule's
 gains (:class:`~sumo_rl_drive.policies.keep_lane.LaneKeepingDriver`), a little over

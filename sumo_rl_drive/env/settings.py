@@ -6,11 +6,12 @@ is the lateral acceleration in the ego's frame, so ``a_y = 0`` drives straight o
 scaled ``a_y``, so ``a_y = 0`` follows the curve and the policy steers relative to the
 lane. ``"lane"``: ``a_y`` is the track position the car steers to (the paper's ``p``,
 -1/+1 at the traveling/passing-side edge, scaled so that ``a_y = ±1`` keeps the car's
-side on the road): the env's lane controller (the road's ``v²·κ`` one step ahead plus a
+side on the road): the env's lane controller (the road's ``v²·κ`` at the ego plus a
 PD on the offset and its rate, the ``keep-lane`` rule's gains, within the ``a_y`` action
 scale) turns it into the lateral acceleration, so ``a_y`` held still holds a line and an
-error in it is an offset, not a drift. Agent files set it (``AgentConfig.action_frame``), checkpoints carry it, and
-:func:`sumo_rl_drive.policies.trained.policy_env` builds the env in a checkpoint's frame.
+error in it is an offset, not a drift. Agent files set it (``AgentConfig.action_frame``),
+checkpoints carry it, and :func:`sumo_rl_drive.policies.trained.policy_env` builds the env
+in a checkpoint's frame.
 """
 
 from __future__ import annotations

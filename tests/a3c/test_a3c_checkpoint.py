@@ -149,7 +149,7 @@ def test_load_policy_acts_with_the_mean(tmp_path: Path) -> None:
         policy.act(np.zeros(5, dtype=np.float32))
 
 
-@pytest.mark.parametrize("frame", ["vehicle", "road"])
+@pytest.mark.parametrize("frame", ["vehicle", "road", "lane"])
 def test_evaluation_acts_in_the_checkpoints_action_frame(tmp_path: Path, frame: str) -> None:
     from sumo_rl_drive.env.observation import OBS_SIZE
     from sumo_rl_drive.evaluation.evaluate import make_actor

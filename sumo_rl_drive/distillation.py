@@ -46,6 +46,7 @@ from sumo_rl_drive import output_files
 from sumo_rl_drive.a3c.checkpoint import Checkpoint, fresh_checkpoint, read_checkpoint, seal
 from sumo_rl_drive.a3c.config import AgentConfig, load_agent
 from sumo_rl_drive.a3c.networks import Actor, build_models
+from sumo_rl_drive.a3c.update import one_torch_thread
 from sumo_rl_drive.atomic import atomic_open, atomic_write_text
 from sumo_rl_drive.builtin import resolve_agent, resolve_checkpoint, resolve_scenario
 from sumo_rl_drive.env.highway import HighwayCruiseEnv
@@ -219,12 +220,8 @@ def distil(
             f"distil: --mirror needs circuit scenarios (circuit: true), {highways[0]} is not "
             "one: a highway's mirror image swaps its traveling and passing lanes"
         )
-    threads = torch.get_num_threads()
-    torch.set_num_threads(1)  # one core per process, as the workers; faster for one sample
-    try:
+    with one_torch_thread():  # one core per process, as the workers; faster for one sample
         reports, student = _distil(ckpt, loaded, cfg)
-    finally:
-        torch.set_num_threads(threads)
     payload = dict(ckpt.payload)
     payload["actor"] = {k: v.detach().clone() for k, v in student.state_dict().items()}
     payload["distilled"] = {

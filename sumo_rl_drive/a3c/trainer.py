@@ -53,6 +53,7 @@ from sumo_rl_drive.a3c.run_stats import RunStatistics
 from sumo_rl_drive.a3c.shared_models import SharedModels, build_shared_models
 from sumo_rl_drive.a3c.tensorboard import ScalarStream
 from sumo_rl_drive.a3c.train_config import TrainConfig, TrainerStatus, TrainSummary
+from sumo_rl_drive.a3c.update import one_torch_thread
 from sumo_rl_drive.a3c.worker import EnvFactory, WorkerSpec
 from sumo_rl_drive.a3c.worker_log import WorkerLog
 from sumo_rl_drive.errors import ConfigError, TrainingError
@@ -76,12 +77,8 @@ def train(config: TrainConfig) -> TrainSummary:
         TrainingError: non-finite shared weights, workers keep dying, or a write into
             ``out_dir`` failed.
     """
-    threads = torch.get_num_threads()
-    torch.set_num_threads(1)  # the trainer only supervises; idle threads would spin
-    try:
+    with one_torch_thread():  # the trainer only supervises; idle threads would spin
         return _train(config)
-    finally:
-        torch.set_num_threads(threads)  # leave the caller's process as it was
 
 
 def _train(config: TrainConfig) -> TrainSummary:

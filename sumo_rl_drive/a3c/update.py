@@ -12,7 +12,8 @@ import math
 import os
 import sys
 import tempfile
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Iterator, Sequence
+from contextlib import contextmanager
 from typing import NamedTuple
 
 import torch
@@ -26,6 +27,19 @@ from sumo_rl_drive.a3c.returns import n_step_returns
 from sumo_rl_drive.a3c.shared_models import SharedModels
 
 GradHandoff = Callable[[nn.Module, nn.Module], None]
+
+
+@contextmanager
+def one_torch_thread() -> Iterator[None]:
+    """Run the block with one torch thread, then restore the caller's count. For a process
+    that acts or learns one sample at a time beside others: with more threads than free
+    cores a 500x500 forward pass took 9 ms instead of ~0.1 ms (evaluation beside training)."""
+    threads = torch.get_num_threads()
+    torch.set_num_threads(1)
+    try:
+        yield
+    finally:
+        torch.set_num_threads(threads)
 
 
 def set_learner_numerics() -> None:

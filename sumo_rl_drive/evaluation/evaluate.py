@@ -23,6 +23,7 @@ import yaml
 
 from sumo_rl_drive import output_files
 from sumo_rl_drive.a3c.checkpoint import Checkpoint, load_policy
+from sumo_rl_drive.a3c.update import one_torch_thread
 from sumo_rl_drive.builtin import DEFAULT_CHECKPOINT, resolve_checkpoint, resolve_scenario
 from sumo_rl_drive.env.highway import HighwayCruiseEnv
 from sumo_rl_drive.env.settings import EgoDriver
@@ -34,7 +35,7 @@ from sumo_rl_drive.policies.guard import CutInGuard
 from sumo_rl_drive.policies.keep_lane import LaneKeepingDriver
 from sumo_rl_drive.policies.trained import policy_env
 from sumo_rl_drive.report.csv_log import CsvLog
-from sumo_rl_drive.scenario import load_scenario
+from sumo_rl_drive.scenario import Scenario, load_scenario
 from sumo_rl_drive.seeds import check_seed
 from sumo_rl_drive.sim.cars import CAR_LENGTH_M, centre_of
 from sumo_rl_drive.units import KMH_PER_MS
@@ -133,6 +134,20 @@ def evaluate(
                 f"--length-s: {length_s} must be in [{sc.episode.step_length_s}, 1e6] [s]"
             )
         sc = sc.with_length(length_s)
+    with one_torch_thread():  # one observation per step: more threads only contend
+        return _evaluate(policy, scenario_file, sc, episodes, seed, out_dir, checkpoint, guard)
+
+
+def _evaluate(
+    policy: str,
+    scenario_file: str | Path,
+    sc: Scenario,
+    episodes: int,
+    seed: int,
+    out_dir: Path,
+    checkpoint: str | Path | None,
+    guard: bool,
+) -> pd.DataFrame:
     act, ckpt = make_actor(policy, checkpoint, seed)
     cut_in_guard = CutInGuard() if guard else None
     label = f"{policy}+guard" if guard else policy

@@ -199,7 +199,7 @@ def _report(a: argparse.Namespace) -> int:
 
 def _distil(a: argparse.Namespace) -> int:
     from sumo_rl_drive import output_files
-    from sumo_rl_drive.distillation import DistilConfig, distil
+    from sumo_rl_drive.distillation import DistilConfig, RoundReport, distil
 
     cfg = DistilConfig(
         rounds=a.rounds,
@@ -216,12 +216,16 @@ def _distil(a: argparse.Namespace) -> int:
         mirror=a.mirror,
     )
     scenarios = a.scenario or list(DISTIL_SCENARIOS)
-    for r in distil(a.checkpoint, scenarios, Path(a.out), cfg, agent=a.agent):
+
+    def show(r: RoundReport) -> None:  # as each round ends: a run takes tens of minutes
         print(
             f"round {r.round}: {r.steps} steps, guard relabelled {r.override_share:.2%}, "
             f"{r.collisions} collisions, {r.offroad} off-road, loss {r.loss:.4f}, "
-            f"|teacher - student| {r.disagreement:.3f}"
+            f"|teacher - student| {r.disagreement:.3f}",
+            flush=True,
         )
+
+    distil(a.checkpoint, scenarios, Path(a.out), cfg, agent=a.agent, on_round=show)
     print(f"wrote {a.out} and {output_files.distil_rounds(Path(a.out))}")
     return 0
 

@@ -132,6 +132,7 @@ def distil(
     out: Path,
     cfg: DistilConfig = DistilConfig(),
     agent: str | Path | None = None,
+    on_round: Callable[[RoundReport], None] | None = None,
 ) -> list[RoundReport]:
     """Write ``out``: the checkpoint with its actor replaced by the distilled student, and
     one row per round in ``out`` with the suffix ``.csv``. Instead of a checkpoint, an
@@ -143,6 +144,7 @@ def distil(
     ``cfg.starts_per_round`` of ``cfg.start_length_s``);
     they have seeds ``cfg.seed`` onward, the starts after all the long episodes. The
     checkpoint and the scenarios are files or shipped names (:mod:`sumo_rl_drive.builtin`).
+    ``on_round`` is called with each round's report as soon as the round ends.
 
     Raises:
         ConfigError: bad counts, a seed outside :data:`~sumo_rl_drive.seeds.MAX_SEED` (also
@@ -221,7 +223,7 @@ def distil(
             "one: a highway's mirror image swaps its traveling and passing lanes"
         )
     with one_torch_thread():  # one core per process, as the workers; faster for one sample
-        reports, student = _distil(ckpt, loaded, cfg)
+        reports, student = _distil(ckpt, loaded, cfg, on_round)
     payload = dict(ckpt.payload)
     payload["actor"] = {k: v.detach().clone() for k, v in student.state_dict().items()}
     payload["distilled"] = {
@@ -240,7 +242,10 @@ def distil(
 
 
 def _distil(
-    ckpt: Checkpoint, scenarios: list[Scenario], cfg: DistilConfig
+    ckpt: Checkpoint,
+    scenarios: list[Scenario],
+    cfg: DistilConfig,
+    on_round: Callable[[RoundReport], None] | None,
 ) -> tuple[list[RoundReport], Actor]:
     teacher, _ = build_models(ckpt.obs_size, ckpt.action_size, ckpt.agent)
     teacher.load_state_dict(ckpt.payload["actor"])
@@ -309,9 +314,12 @@ def _distil(
         steps = len(data.weights) - first
         share = (guard.overrides - overrides) / steps
         disagreement = float(np.mean(gaps))
-        reports.append(
-            RoundReport(r, steps, share, ends["collision"], ends["offroad"], loss, disagreement)
+        report = RoundReport(
+            r, steps, share, ends["collision"], ends["offroad"], loss, disagreement
         )
+        reports.append(report)
+        if on_round is not None:
+            on_round(report)
     return reports, student
 
 

@@ -20,6 +20,7 @@ from sumo_rl_drive.cli import main
 from sumo_rl_drive.distillation import (
     TEACHER_MARGIN_M,
     DistilConfig,
+    RoundReport,
     _fit,
     distil,
     teacher_preview_m,
@@ -123,7 +124,12 @@ def test_the_cruise_teacher_labels_every_step_and_drives_the_first_round(tmp_pat
         rounds=2, episodes_per_round=1, starts_per_round=0, epochs=1, length_s=5.0,
         teacher="cruise", action_noise=0.0,
     )  # fmt: skip
-    reports = distil(SHIPPED, [ROOT / "routes" / "validation" / "v02-sparse-slow.yaml"], out, cfg)
+    seen: list[RoundReport] = []  # each round's report as it ends (the CLI prints them)
+    reports = distil(
+        SHIPPED, [ROOT / "routes" / "validation" / "v02-sparse-slow.yaml"], out, cfg,
+        on_round=seen.append,
+    )  # fmt: skip
+    assert seen == reports
     assert [r.override_share for r in reports] == [0.0, 0.0]  # no guard involved
     # round 0 is the teacher's own driving: 5 s on the road, whatever the student does
     assert reports[0].steps == 50 and reports[0].collisions == reports[0].offroad == 0

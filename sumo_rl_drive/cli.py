@@ -213,6 +213,7 @@ def _distil(a: argparse.Namespace) -> int:
         lr=a.lr,
         lr_final=a.lr_final,
         lateral_weight=a.lateral_weight,
+        loss=a.loss,
         mirror=a.mirror,
     )
     scenarios = a.scenario or list(DISTIL_SCENARIOS)

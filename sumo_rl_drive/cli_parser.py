@@ -376,6 +376,15 @@ def build_parser(handlers: Mapping[str, Handler]) -> argparse.ArgumentParser:
         help="loss weight of the lateral action against the longitudinal (default: %(default)s)",
     )
     di.add_argument(
+        "--loss",
+        choices=("mse", "l1"),
+        default="mse",
+        help="the fit's error per action: squared (mse: the mean of the labels where the "
+        "teacher's choice is not a function of what the student sees) or absolute (l1: "
+        "their median, one of the teacher's choices, e.g. a lane, not the line between "
+        "two) (default: %(default)s)",
+    )
+    di.add_argument(
         "--mirror",
         action="store_true",
         help="also fit every sample in its mirror image (left and right swapped): circuits "

@@ -110,6 +110,9 @@ class DistilConfig:
     # course's every curve is driven, not only those after its start line
     random_start: bool = False
     lateral_weight: float = 1.0  # loss weight of the lateral action against the longitudinal
+    # the error per action: squared (fits the labels' mean) or absolute (their median: where
+    # a teacher's lane choice is not a function of the observation, one of the lanes)
+    loss: Literal["mse", "l1"] = "mse"
     mirror: bool = False  # also fit every sample's mirror image (module docstring; circuits)
 
 
@@ -122,7 +125,7 @@ class RoundReport:
     override_share: float  # share of this round's steps the guard relabelled (0: cruise)
     collisions: int  # episodes of this round that ended in a collision
     offroad: int
-    loss: float  # weighted MSE after the round's fit
+    loss: float  # the weighted MSE (or L1) after the round's fit
     disagreement: float  # mean |label - student's mean action| this round, both axes
 
 
@@ -170,6 +173,8 @@ def distil(
         )
     if not (math.isfinite(cfg.length_s) and cfg.length_s > 0):
         raise ConfigError(f"distil: --length {cfg.length_s} must be > 0 s")
+    if cfg.loss not in ("mse", "l1"):
+        raise ConfigError(f"distil: --loss {cfg.loss!r}: allowed mse, l1")
     if not (math.isfinite(cfg.lateral_weight) and cfg.lateral_weight > 0):
         raise ConfigError(f"distil: --lateral-weight {cfg.lateral_weight} must be > 0")
     rates = [cfg.lr] if cfg.lr_final is None else [cfg.lr, cfg.lr_final]
@@ -384,7 +389,8 @@ def _fit(
     cfg: DistilConfig,
     rng: np.random.Generator,
 ) -> float:
-    """Weighted MSE of the student's mean on all data; returns the last epoch's loss."""
+    """Weighted MSE (or L1, ``cfg.loss``) of the student's mean on all data; returns the
+    last epoch's loss."""
     x_np, y_np, w_np = np.asarray(obs), np.asarray(labels), np.asarray(weights)
     if cfg.mirror:  # the same label in the mirror image: a_x kept, the lateral negated
         x_np = np.concatenate([x_np, mirror_observation(x_np)])
@@ -401,10 +407,11 @@ def _fit(
         for i in range(0, len(x), cfg.batch_size):
             idx = order[i : i + cfg.batch_size]
             mean, _ = student(x[idx])
-            squared = (
-                (mean - y[idx]) ** 2 if cfg.lateral_weight == 1.0 else axes * (mean - y[idx]) ** 2
-            )
-            loss = (w[idx, None] * squared).sum() / w[idx].sum()
+            error = mean - y[idx]
+            error = error.abs() if cfg.loss == "l1" else error * error
+            if cfg.lateral_weight != 1.0:
+                error = axes * error
+            loss = (w[idx, None] * error).sum() / w[idx].sum()
             opt.zero_grad()
             loss.backward()
             opt.step()

@@ -34,13 +34,16 @@ ROOT = Path(__file__).resolve().parents[2]
 SHIPPED = ROOT / "agents" / "highway-a3c.pt"
 
 
-def _fitted(obs: np.ndarray, labels: np.ndarray, weights: list[float]) -> torch.Tensor:
+def _fitted(
+    obs: np.ndarray, labels: np.ndarray, weights: list[float], loss: str = "mse"
+) -> torch.Tensor:
     """The mean of a small actor fitted to (obs, labels) with ``weights``, on ``obs``."""
     torch.manual_seed(0)
     actor, _ = build_models(obs.shape[1], 2, AgentConfig(hidden_sizes=(32,)))
     opt = torch.optim.Adam(actor.parameters(), lr=1e-2)
     rng = np.random.default_rng(0)
-    _fit(actor, list(obs), list(labels), weights, opt, DistilConfig(epochs=60, batch_size=16), rng)
+    cfg = DistilConfig(epochs=60, batch_size=16, loss=loss)  # type: ignore[arg-type]
+    _fit(actor, list(obs), list(labels), weights, opt, cfg, rng)
     return actor(torch.as_tensor(obs))[0].detach()
 
 
@@ -57,6 +60,15 @@ def test_overrides_weigh_more_where_labels_disagree() -> None:
     mean = _fitted(obs, labels, [10.0] * 10 + [1.0] * 10)
     expected = (10 * 0.5 - 0.5) / 11  # the weighted mean, 0.41
     np.testing.assert_allclose(mean.numpy(), expected, atol=0.05)
+
+
+def test_l1_fits_the_labels_median_where_the_choice_is_not_in_the_observation() -> None:
+    """One state labelled 'left lane' 15 times and 'right lane' 5 times: the squared
+    error fits their mean (the line between the lanes), the absolute one the majority."""
+    obs = np.zeros((20, 4), np.float32)
+    labels = np.array([[0.0, 0.67]] * 15 + [[0.0, -0.67]] * 5, np.float32)
+    np.testing.assert_allclose(_fitted(obs, labels, [1.0] * 20)[:, 1], 0.335, atol=0.05)
+    np.testing.assert_allclose(_fitted(obs, labels, [1.0] * 20, "l1")[:, 1], 0.67, atol=0.05)
 
 
 @pytest.mark.parametrize(

@@ -214,6 +214,7 @@ def _distil(a: argparse.Namespace) -> int:
         lr_final=a.lr_final,
         lateral_weight=a.lateral_weight,
         loss=a.loss,
+        brake_weight=a.brake_weight,
         mirror=a.mirror,
     )
     scenarios = a.scenario or list(DISTIL_SCENARIOS)

@@ -376,6 +376,14 @@ def build_parser(handlers: Mapping[str, Handler]) -> argparse.ArgumentParser:
         help="loss weight of the lateral action against the longitudinal (default: %(default)s)",
     )
     di.add_argument(
+        "--brake-weight",
+        type=float,
+        default=0.0,
+        metavar="W",
+        help="with a rule teacher, a sample weighs 1 + W x the teacher's braking (-a_x in "
+        "action units): hard braking, rare in the data, counts more (default: %(default)s)",
+    )
+    di.add_argument(
         "--loss",
         choices=("mse", "l1"),
         default="mse",

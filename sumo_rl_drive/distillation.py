@@ -110,6 +110,10 @@ class DistilConfig:
     # course's every curve is driven, not only those after its start line
     random_start: bool = False
     lateral_weight: float = 1.0  # loss weight of the lateral action against the longitudinal
+    # a rule teacher's sample weighs 1 + this x its braking (-a_x, action units): the few
+    # states where the student must brake hard (a slow car just ahead after a wrong move)
+    # count as much as the many of steady driving
+    brake_weight: float = 0.0
     # the error per action: squared (fits the labels' mean) or absolute (their median: where
     # a teacher's lane choice is not a function of the observation, one of the lanes)
     loss: Literal["mse", "l1"] = "mse"
@@ -173,6 +177,8 @@ def distil(
         )
     if not (math.isfinite(cfg.length_s) and cfg.length_s > 0):
         raise ConfigError(f"distil: --length {cfg.length_s} must be > 0 s")
+    if not (math.isfinite(cfg.brake_weight) and cfg.brake_weight >= 0):
+        raise ConfigError(f"distil: --brake-weight {cfg.brake_weight} must be >= 0")
     if cfg.loss not in ("mse", "l1"):
         raise ConfigError(f"distil: --loss {cfg.loss!r}: allowed mse, l1")
     if not (math.isfinite(cfg.lateral_weight) and cfg.lateral_weight > 0):
@@ -275,7 +281,8 @@ def _distil(
     def label(obs: torch.Tensor, env: HighwayCruiseEnv) -> tuple[np.ndarray, float]:
         """The teacher's action for this state and the sample's loss weight."""
         if driver is not None:
-            return driver.act(env), 1.0
+            action = driver.act(env)
+            return action, 1.0 + cfg.brake_weight * max(0.0, -float(action[0]))
         with torch.no_grad():
             wanted = teacher(obs)[0].numpy()
         before = guard.overrides

@@ -78,6 +78,7 @@ def test_l1_fits_the_labels_median_where_the_choice_is_not_in_the_observation() 
         (["--episodes", "-1"], "--episodes -1"),
         (["--starts", "-2"], "--starts -2"),
         (["--length", "0"], "--length 0"),
+        (["--brake-weight", "-1"], "--brake-weight -1.0 must be >= 0"),
         (["--mirror"], "--mirror needs circuit scenarios"),  # the default highway scenarios
         (["--teacher", "racing-line"], "racing-line needs circuit scenarios"),
     ],

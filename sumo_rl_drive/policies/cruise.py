@@ -71,7 +71,8 @@ class CruiseDriver:
         self._curvature: tuple[RoadGeometry, np.ndarray, np.ndarray] | None = None
 
     def act(self, env: HighwayCruiseEnv) -> np.ndarray:
-        """The action in [-1, 1]² for :meth:`accelerations`."""
+        """The action in [-1, 1]² for :meth:`accelerations` (in the env's lane frame the
+        lateral action names the target lane's centre)."""
         a_x, a_y = self.accelerations(env)
         return action_toward_lane(env, a_x, a_y, self.target or 0)
 

@@ -32,8 +32,8 @@ GradHandoff = Callable[[nn.Module, nn.Module], None]
 @contextmanager
 def one_torch_thread() -> Iterator[None]:
     """Run the block with one torch thread, then restore the caller's count. For a process
-    that acts or learns one sample at a time beside others: with more threads than free
-    cores a 500x500 forward pass took 9 ms instead of ~0.1 ms (evaluation beside training)."""
+    that acts or learns one sample at a time beside others: with torch's default threads,
+    evaluation beside a training run took 9 ms per 500x500 forward pass (cProfile)."""
     threads = torch.get_num_threads()
     torch.set_num_threads(1)
     try:

@@ -143,7 +143,6 @@ class HighwayCruiseEnv(gym.Env[np.ndarray, np.ndarray]):
         if action_frame not in ACTION_FRAMES:
             raise ValueError(f"action_frame {action_frame!r}: allowed {ACTION_FRAMES}")
         self.action_frame = action_frame
-        self._ring_s = 0.0  # the ego's ring coordinate at the last observation [m]
         self._proj: Projection | None = None  # the ego's projection at the last observation
         self._use_road(self.scenario)
         self.max_steps = self.scenario.episode.max_steps
@@ -242,8 +241,9 @@ class HighwayCruiseEnv(gym.Env[np.ndarray, np.ndarray]):
         state = self.ego.state
         geometry = self.geometry
         # after the first step the car is within a few metres of where it was
-        proj = geometry.project(state.x, state.y, self._ring_s if self._steps else None)
-        self._ring_s, self._proj = proj.s, proj
+        near_s = self._proj.s if self._steps and self._proj is not None else None
+        proj = geometry.project(state.x, state.y, near_s)
+        self._proj = proj
         p = geometry.lane_offset(proj.d)
         lane = 0 if p < 0 else 1
         length = self.params.length
@@ -344,16 +344,19 @@ class HighwayCruiseEnv(gym.Env[np.ndarray, np.ndarray]):
             return 0.0
         s_table, k_table = self._curvature
         v = self.ego.state.speed
-        k = np.interp(self._ring_s, s_table, k_table, period=self.geometry.length)
+        k = np.interp(self._projection().s, s_table, k_table, period=self.geometry.length)
         return v * v * float(k)
+
+    def _projection(self) -> Projection:
+        """The ego's projection at the last observation."""
+        if self._proj is None:
+            raise RuntimeError("call reset() before step()")
+        return self._proj
 
     def _lane_state(self) -> tuple[float, float]:
         """The ego's lateral offset ``d`` [m] and how fast it grows [m/s], + to the left."""
-        if self._proj is None:
-            raise RuntimeError("call reset() before step()")
-        st = self.ego.state
-        d_dot = st.speed * math.sin(st.yaw + st.beta - self._proj.road_heading)
-        return self._proj.d, d_dot
+        proj, st = self._projection(), self.ego.state
+        return proj.d, st.speed * math.sin(st.yaw + st.beta - proj.road_heading)
 
     def _lateral_accel(self, u_y: float) -> float:
         """The lateral acceleration [m/s², ego frame, + to the left] that the clipped

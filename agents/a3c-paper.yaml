@@ -20,3 +20,4 @@ obs_normalization: false   # chosen here: the env's fixed observation scaling on
 action_frame: vehicle      # the paper's: a_y is the lateral acceleration in the car's frame
 ray_angles_deg: null       # the paper's 10 edge rays, -90...+90 deg by 20 (a list: others)
 curvature_preview_m: null  # no map: the road's curvature ahead is not observed (a list of window edges [m]: sumo_rl_drive/env/preview.py)
+lane_neighbours: false     # the ten car slots only, ordered by distance (true: also per lane the nearest car ahead and behind)

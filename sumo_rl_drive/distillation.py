@@ -50,8 +50,7 @@ from sumo_rl_drive.a3c.update import one_torch_thread
 from sumo_rl_drive.atomic import atomic_open, atomic_write_text
 from sumo_rl_drive.builtin import resolve_agent, resolve_checkpoint, resolve_scenario
 from sumo_rl_drive.env.highway import HighwayCruiseEnv
-from sumo_rl_drive.env.observation import OBS_SIZE, RAY_RANGE_M, mirror_observation
-from sumo_rl_drive.env.preview import preview_size
+from sumo_rl_drive.env.observation import RAY_RANGE_M, mirror_observation
 from sumo_rl_drive.errors import ConfigError
 from sumo_rl_drive.policies.cruise import CruiseDriver
 from sumo_rl_drive.policies.curve_speed import RACING_LINE_P, CurveSpeedDriver
@@ -219,8 +218,7 @@ def distil(
                 f"distil: --agent {source}: obs_normalization is not supported from fresh "
                 "networks (the student's statistics would stay empty); start from a checkpoint"
             )
-        size = OBS_SIZE + preview_size(fresh.curvature_preview_m)
-        ckpt = fresh_checkpoint(fresh, size, 2, cfg.seed)  # actions (a_x, a_y)
+        ckpt = fresh_checkpoint(fresh, fresh.observation.size, 2, cfg.seed)  # actions (a_x, a_y)
     loaded = [m for sc in scenarios for m in as_set(load_scenario_or_set(sc)).members]
     highways = [sc.source or sc.name for sc in loaded if not sc.circuit]
     if cfg.teacher == "racing-line" and highways:
@@ -322,7 +320,8 @@ def _distil(
                     env.close()
         for group in opt.param_groups:
             group["lr"] = _round_lr(cfg, r)
-        loss = _fit(student, data.obs, data.labels, data.weights, opt, cfg, rng)
+        lanes = ckpt.agent.lane_neighbours
+        loss = _fit(student, data.obs, data.labels, data.weights, opt, cfg, rng, lanes)
         steps = len(data.weights) - first
         share = (guard.overrides - overrides) / steps
         disagreement = float(np.mean(gaps))
@@ -395,12 +394,13 @@ def _fit(
     opt: torch.optim.Optimizer,
     cfg: DistilConfig,
     rng: np.random.Generator,
+    lane_neighbours: bool = False,
 ) -> float:
     """Weighted MSE (or L1, ``cfg.loss``) of the student's mean on all data; returns the
-    last epoch's loss."""
+    last epoch's loss (``lane_neighbours``: the observations hold the lane block)."""
     x_np, y_np, w_np = np.asarray(obs), np.asarray(labels), np.asarray(weights)
     if cfg.mirror:  # the same label in the mirror image: a_x kept, the lateral negated
-        x_np = np.concatenate([x_np, mirror_observation(x_np)])
+        x_np = np.concatenate([x_np, mirror_observation(x_np, lane_neighbours)])
         y_np = np.concatenate([y_np, y_np * np.array([1.0, -1.0], y_np.dtype)])
         w_np = np.concatenate([w_np, w_np])
     x = torch.as_tensor(x_np, dtype=torch.float32)

@@ -17,7 +17,7 @@ from sumo_rl_drive.a3c.backend import BackendName
 from sumo_rl_drive.a3c.periodic_eval import PeriodicEvaluation
 from sumo_rl_drive.builtin import resolve_agent, resolve_scenario
 from sumo_rl_drive.env.highway import HighwayCruiseEnv
-from sumo_rl_drive.env.settings import ActionFrame
+from sumo_rl_drive.env.settings import PAPER_OBSERVATION, ActionFrame, ObservationSettings
 from sumo_rl_drive.errors import ConfigError
 from sumo_rl_drive.evaluation.in_training import DEFAULT_EVAL_SEED, HighwayEvaluator
 from sumo_rl_drive.reward import load_reward
@@ -38,21 +38,15 @@ class HighwayEnvFactory:
     scenario: Scenario | ScenarioSet
     reward: str | dict[str, Any] | None = None  # overrides the scenario's reward if set
     action_frame: ActionFrame = "vehicle"  # see sumo_rl_drive.env.settings
-    ray_angles_deg: tuple[float, ...] | None = None  # the observation's fan (AgentConfig)
+    observation: ObservationSettings = PAPER_OBSERVATION  # the agent file's
     guard_penalty: float | None = None  # train behind the cut-in guard if set (AgentConfig)
-    curvature_preview_m: tuple[float, ...] | None = None  # the observation's (AgentConfig)
 
     def __call__(self, seed: int) -> gymnasium.Env[Any, Any]:
         """A new env; the worker's first ``reset(seed=seed)`` seeds it and starts SUMO."""
         sc = self.scenario
         if self.reward is not None:
             sc = sc.with_reward(self.reward)
-        env = HighwayCruiseEnv(
-            sc,
-            action_frame=self.action_frame,
-            ray_angles_deg=self.ray_angles_deg,
-            curvature_preview_m=self.curvature_preview_m,
-        )
+        env = HighwayCruiseEnv(sc, action_frame=self.action_frame, observation=self.observation)
         if self.guard_penalty is None:
             return env
         from sumo_rl_drive.policies.guard import GuardedTraining
@@ -75,8 +69,7 @@ class EvalOptions:
         self,
         training: Scenario | ScenarioSet,
         frame: ActionFrame,
-        rays: tuple[float, ...] | None = None,
-        preview: tuple[float, ...] | None = None,
+        observation: ObservationSettings = PAPER_OBSERVATION,
     ) -> PeriodicEvaluation | None:
         """The trainer's evaluation settings, the scenario files loaded (ConfigError)."""
         if self.every < 0:
@@ -92,7 +85,7 @@ class EvalOptions:
         if len(set(names)) < len(names):
             twice = sorted({n for n in names if names.count(n) > 1})
             raise ConfigError(f"--eval-scenario: scenario names given twice: {twice}")
-        evaluator = HighwayEvaluator(scenarios, self.episodes, self.seed, frame, rays, preview)
+        evaluator = HighwayEvaluator(scenarios, self.episodes, self.seed, frame, observation)
         return PeriodicEvaluation(evaluator, self.every)
 
 
@@ -144,9 +137,7 @@ def run_training(
     scenario, agent = resolve_scenario(scenario), resolve_agent(agent)
     sc = load_scenario_or_set(scenario)
     agent_cfg = load_agent(agent)
-    periodic = evaluation.periodic(
-        sc, agent_cfg.action_frame, agent_cfg.ray_angles_deg, agent_cfg.curvature_preview_m
-    )
+    periodic = evaluation.periodic(sc, agent_cfg.action_frame, agent_cfg.observation)
     run_folder.check_run_folder(out, resume, "--out")  # creates nothing
     if backend == "ray":  # a missing extra or a bad address: before anything is written
         from sumo_rl_drive.a3c.ray_backend import connect
@@ -168,11 +159,10 @@ def run_training(
         TrainConfig(
             env_factory=HighwayEnvFactory(
                 sc,
-                agent_cfg.training_reward,
-                agent_cfg.action_frame,
-                agent_cfg.ray_angles_deg,
-                agent_cfg.training_guard_penalty,
-                agent_cfg.curvature_preview_m,
+                reward=agent_cfg.training_reward,
+                action_frame=agent_cfg.action_frame,
+                observation=agent_cfg.observation,
+                guard_penalty=agent_cfg.training_guard_penalty,
             ),
             agent=agent_cfg,
             out_dir=out,

@@ -21,7 +21,7 @@ from sumo_rl_drive.config_files import (
 )
 from sumo_rl_drive.env.observation import ray_fan
 from sumo_rl_drive.env.preview import preview_edges
-from sumo_rl_drive.env.settings import ActionFrame
+from sumo_rl_drive.env.settings import ActionFrame, ObservationSettings
 from sumo_rl_drive.errors import ConfigError
 
 MAX_HIDDEN_UNITS = 4096  # per layer: 4096 x 4096 float32 weights are 64 MiB a copy
@@ -144,6 +144,20 @@ class AgentConfig(BaseModel):
         "sees it (sumo_rl_drive/env/preview.py); 2 to 33 edges ascending within 0-1000. "
         "null = none (the paper's observation). Part of the policy, as ray_angles_deg.",
     )
+    lane_neighbours: bool = Field(
+        default=False,
+        description="Append the lane block to the observation: for the traveling and the "
+        "passing lane the nearest observed car ahead and behind (presence, bumper gap, "
+        "relative speed; sumo_rl_drive/env/observation.py), the car slots sorted by lane. "
+        "false = the paper's observation. Part of the policy, as ray_angles_deg.",
+    )
+
+    @property
+    def observation(self) -> ObservationSettings:
+        """The observation's optional parts, as the env takes them."""
+        return ObservationSettings(
+            self.ray_angles_deg, self.curvature_preview_m, self.lane_neighbours
+        )
 
     @field_validator("ray_angles_deg")
     @classmethod

@@ -21,8 +21,8 @@ import numpy as np
 from sumo_rl_drive.builtin import DEFAULT_SCENARIO, resolve_scenario
 from sumo_rl_drive.env.observation import (
     OBS_CLIP,
-    OBS_SIZE,
     Surroundings,
+    lane_neighbours,
     lateral_sign,
     nearest_cars,
     observation_vector,
@@ -30,8 +30,15 @@ from sumo_rl_drive.env.observation import (
     surroundings_of,
     wrap_angle,
 )
-from sumo_rl_drive.env.preview import CurvaturePreview, preview_edges, preview_size
-from sumo_rl_drive.env.settings import ACTION_FRAMES, EGO_DRIVERS, ActionFrame, EgoDriver
+from sumo_rl_drive.env.preview import CurvaturePreview, preview_edges
+from sumo_rl_drive.env.settings import (
+    ACTION_FRAMES,
+    EGO_DRIVERS,
+    PAPER_OBSERVATION,
+    ActionFrame,
+    EgoDriver,
+    ObservationSettings,
+)
 from sumo_rl_drive.reward.items import StepData
 from sumo_rl_drive.scenario import Scenario
 from sumo_rl_drive.scenario_set import ScenarioSet, as_set, load_scenario_or_set
@@ -82,8 +89,7 @@ class HighwayCruiseEnv(gym.Env[np.ndarray, np.ndarray]):
         render_mode: str | None = None,
         ego_driver: EgoDriver = "policy",
         action_frame: ActionFrame = "vehicle",
-        ray_angles_deg: Sequence[float] | None = None,
-        curvature_preview_m: Sequence[float] | None = None,
+        observation: ObservationSettings = PAPER_OBSERVATION,
     ):
         """``ego_driver="sumo"`` lets SUMO's own models drive the ego (the ``sumo``
         baseline): actions are ignored and the step is scored with SUMO's motion.
@@ -93,12 +99,11 @@ class HighwayCruiseEnv(gym.Env[np.ndarray, np.ndarray]):
         ``"lane"`` a track position held by the env's lane controller).
         ``info["accel_y"]`` and the reward see the total.
 
-        ``ray_angles_deg``: the observation's edge-ray fan [deg, + to the left]
-        (:func:`~sumo_rl_drive.env.observation.ray_fan`; default the paper's -90…+90 by 20).
-
-        ``curvature_preview_m``: the window edges [m ahead] of the curvature preview
-        appended to the observation (:mod:`sumo_rl_drive.env.preview`; None: none, the
-        paper's observation).
+        ``observation``: the observation's optional parts
+        (:class:`~sumo_rl_drive.env.settings.ObservationSettings`): its edge-ray fan [deg,
+        + to the left] (:func:`~sumo_rl_drive.env.observation.ray_fan`; default the
+        paper's -90…+90 by 20), the window edges [m ahead] of the curvature preview
+        (:mod:`sumo_rl_drive.env.preview`; None: none) and the lane block.
         """
         self.scenarios = as_set(  # a file, or a shipped name (sumo_rl_drive/builtin.py)
             scenario
@@ -114,17 +119,15 @@ class HighwayCruiseEnv(gym.Env[np.ndarray, np.ndarray]):
         self.reward_spec = self.scenario.reward_spec()
         self.params = self.scenario.ego.vehicle_params()
         try:
-            self._ray_angles = ray_fan(ray_angles_deg)
+            self._ray_angles = ray_fan(observation.ray_angles_deg)
         except ValueError as exc:
             raise ValueError(f"ray_angles_deg: {exc}") from None
-        self.ray_angles_deg = None if ray_angles_deg is None else tuple(ray_angles_deg)
         try:
-            self._preview_edges = preview_edges(curvature_preview_m)
+            self._preview_edges = preview_edges(observation.curvature_preview_m)
         except ValueError as exc:
             raise ValueError(f"curvature_preview_m: {exc}") from None
-        self.curvature_preview_m = (
-            None if curvature_preview_m is None else tuple(map(float, curvature_preview_m))
-        )
+        self.observation_settings = observation
+        self._lane_block = observation.lane_neighbours
         self.ego = EgoVehicle(KinematicBicycle(self.params))
         scale = self.scenario.ego.action_scale
         self.action_scale = np.array([scale.accel_x, scale.accel_y])  # [m/s²]
@@ -134,7 +137,7 @@ class HighwayCruiseEnv(gym.Env[np.ndarray, np.ndarray]):
         self.observation_space = gym.spaces.Box(
             -OBS_CLIP,
             OBS_CLIP,
-            shape=(OBS_SIZE + preview_size(curvature_preview_m),),
+            shape=(observation.size,),
             dtype=np.float32,
         )
         if ego_driver not in EGO_DRIVERS:
@@ -248,12 +251,14 @@ class HighwayCruiseEnv(gym.Env[np.ndarray, np.ndarray]):
         lane = 0 if p < 0 else 1
         length = self.params.length
         cars = nearest_cars(state, length, lane, snap.cars)
-        ids, xs, ys, rel_speed, _, _ = cars
+        ids, xs, ys, rel_speed, lanes, _ = cars
         near = surroundings_of(cars)
         velocity = state.velocity
-        preview = () if self._preview is None else self._preview.values(proj.s)
+        tail = [] if self._preview is None else self._preview.values(proj.s)
+        if self._lane_block:
+            tail += lane_neighbours(xs, rel_speed, lanes, (length + CAR_LENGTH_M) / 2)
         obs = observation_vector(
-            geometry, state, proj, xs, ys, rel_speed, velocity, self._ray_angles, preview
+            geometry, state, proj, xs, ys, rel_speed, velocity, self._ray_angles, tail
         )
         heading_error = wrap_angle(state.yaw - proj.road_heading)
         collision = snap.sumo_collision or self._overlaps(state, ids, xs, ys, snap)

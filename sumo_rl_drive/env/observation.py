@@ -15,7 +15,14 @@ slice       count  item                                            scaling
 [54:]       n      optional: the road's curvature over n windows   sign·sqrt(|κ|·15 m)
                    ahead (agent file ``curvature_preview_m``,
                    :mod:`sumo_rl_drive.env.preview`)
+[54+n:]     12     optional (agent file ``lane_neighbours``): per      1/0, / 100 m,
+                   lane (traveling, passing) the nearest observed      / 20 m/s
+                   car ahead and behind: presence, bumper gap,
+                   relative speed; none: 0, 2 (200 m), 0
 ==========  =====  ==============================================  ===================
+
+The lane block holds nothing the car slots do not: it sorts them by lane, which a
+network otherwise has to learn (the ten slots are ordered by distance, both lanes mixed).
 
 The lateral axis is the driving side's: in right-hand traffic every lateral quantity
 (heading error, v_y, car y, the ray order) is mirrored, so that the passing lane lies to
@@ -167,12 +174,12 @@ def observation_vector(
     rel_speed: Sequence[float],
     velocity: tuple[float, float] | None = None,
     ray_angles: np.ndarray = RAY_ANGLES,
-    preview: Sequence[float] = (),
+    tail: Sequence[float] = (),
 ) -> np.ndarray:
     """:func:`build_observation` from the observed cars' values as plain floats
     (``velocity``: ``ego.velocity`` if the caller has it already; ``ray_angles``: the edge
-    rays [rad], ascending and symmetric about 0; ``preview``: the curvature preview's
-    values, :mod:`sumo_rl_drive.env.preview`, appended after the ``OBS_SIZE`` items)."""
+    rays [rad], ascending and symmetric about 0; ``tail``: the optional items appended
+    after the ``OBS_SIZE`` ones, the curvature preview's and the lane block's)."""
     side = 1.0 if geometry.lefthand else -1.0  # lateral_sign(geometry)
     v_x, v_y = ego.velocity if velocity is None else velocity
     rays = geometry.ray_distance_list(ego.x, ego.y, ego.yaw, ray_angles, RAY_RANGE_M, s=proj.s)
@@ -202,25 +209,60 @@ def observation_vector(
             hi if dv > hi else (lo if dv < lo else dv),
         )
     values += _ZEROS[len(values) :]
-    values += preview
+    values += tail
     return np.array(values, dtype=np.float32)  # float64 -> float32, as numpy rounds
 
 
 _ZEROS = [0.0] * OBS_SIZE
 
+LANE_NEIGHBOUR_ITEMS = 12  # 2 lanes x (ahead, behind) x (presence, gap, relative speed)
+_NO_NEIGHBOUR = (0.0, CAR_RANGE_M / X_SCALE, 0.0)
+
+
+def lane_neighbours(
+    xs: Sequence[float], rel_speed: Sequence[float], lanes: Sequence[int], half_lengths: float
+) -> list[float]:
+    """The lane block (module docstring) of the observed cars: for lane 0 (traveling) then
+    1 (passing), the nearest car ahead (centre in front of the ego's) then behind, each as
+    presence, bumper gap / ``X_SCALE`` (negative alongside) and relative speed /
+    ``REL_SPEED_SCALE``, clipped to ±``OBS_CLIP``; ``half_lengths``: the ego's and a car's
+    half lengths [m]."""
+    nearest: dict[tuple[int, bool], tuple[float, float]] = {}
+    for x, dv, lane in zip(xs, rel_speed, lanes, strict=True):
+        key = (lane, x > 0)
+        if key not in nearest or abs(x) < abs(nearest[key][0]):
+            nearest[key] = (x, dv)
+    out: list[float] = []
+    for lane in (0, 1):
+        for ahead in (True, False):
+            if (lane, ahead) not in nearest:
+                out += _NO_NEIGHBOUR
+                continue
+            x, dv = nearest[lane, ahead]
+            gap = (abs(x) - half_lengths) / X_SCALE
+            out += (1.0, max(-OBS_CLIP, gap), min(OBS_CLIP, max(-OBS_CLIP, dv / REL_SPEED_SCALE)))
+    return out
+
+
 _LATERAL = [0, 2, 3, *range(16, OBS_SIZE, 4)]  # heading error, v_y, p, every car's y
 _RAYS = slice(4, 4 + N_RAYS)
 
 
-def mirror_observation(obs: np.ndarray) -> np.ndarray:
+def mirror_observation(obs: np.ndarray, lane_neighbours: bool = False) -> np.ndarray:
     """The observation of the state's mirror image (the road and the car reflected left to
-    right), for observations of shape (..., OBS_SIZE + a preview's size): the lateral
-    items and the curvature preview negated, the rays' order reversed (every fan is
-    symmetric about 0, :func:`ray_fan`). Its own inverse.
+    right), for observations of shape (..., OBS_SIZE + a preview's size [+ the lane
+    block's, if ``lane_neighbours``]): the lateral items and the curvature preview
+    negated, the rays' order reversed (every fan is symmetric about 0, :func:`ray_fan`),
+    the lane block's two lanes swapped. Its own inverse.
     A valid state of the same road only where left and right are alike (a circuit, no
     traffic): on the highway it swaps the traveling and the passing lane."""
     out = np.array(obs, copy=True)
     out[..., _LATERAL] = -out[..., _LATERAL]
     out[..., _RAYS] = out[..., _RAYS][..., ::-1]
-    out[..., OBS_SIZE:] = -out[..., OBS_SIZE:]  # the preview's curvatures
+    end = obs.shape[-1] - (LANE_NEIGHBOUR_ITEMS if lane_neighbours else 0)
+    out[..., OBS_SIZE:end] = -out[..., OBS_SIZE:end]  # the preview's curvatures
+    if lane_neighbours:
+        half = LANE_NEIGHBOUR_ITEMS // 2
+        out[..., end : end + half] = obs[..., end + half :]
+        out[..., end + half :] = obs[..., end : end + half]
     return out

@@ -12,11 +12,20 @@ scale) turns it into the lateral acceleration, so ``a_y`` held still holds a lin
 error in it is an offset, not a drift. Agent files set it (``AgentConfig.action_frame``),
 checkpoints carry it, and :func:`sumo_rl_drive.policies.trained.policy_env` builds the env
 in a checkpoint's frame.
+
+:class:`ObservationSettings` says what the observation holds besides the paper's 54
+items (its edge-ray fan, the curvature preview, the lane block); like the action frame it
+is part of a policy: agent files set it (``AgentConfig.observation``) and every env a
+checkpoint drives is built with it.
 """
 
 from __future__ import annotations
 
+from dataclasses import dataclass
 from typing import Literal, get_args
+
+from sumo_rl_drive.env.observation import LANE_NEIGHBOUR_ITEMS, OBS_SIZE
+from sumo_rl_drive.env.preview import preview_size
 
 ActionFrame = Literal["vehicle", "road", "lane"]
 ACTION_FRAMES: tuple[str, ...] = get_args(ActionFrame)
@@ -24,3 +33,38 @@ ACTION_FRAMES: tuple[str, ...] = get_args(ActionFrame)
 EgoDriver = Literal["policy", "sumo"]
 """Who drives the ego: the policy's actions, or SUMO's own models (the ``sumo`` baseline)."""
 EGO_DRIVERS: tuple[str, ...] = get_args(EgoDriver)
+
+
+@dataclass(frozen=True)
+class ObservationSettings:
+    """The observation's optional parts (:mod:`sumo_rl_drive.env.observation`); the
+    defaults are the paper's 54 items."""
+
+    ray_angles_deg: tuple[float, ...] | None = None  # the edge rays' fan (None: the paper's)
+    curvature_preview_m: tuple[float, ...] | None = None  # the preview's window edges [m]
+    lane_neighbours: bool = False  # the lane block: per lane the nearest car ahead, behind
+
+    def __post_init__(self) -> None:  # lists as tuples of floats: hashable, comparable
+        for name in ("ray_angles_deg", "curvature_preview_m"):
+            value = getattr(self, name)
+            if value is not None:
+                object.__setattr__(self, name, tuple(float(v) for v in value))
+
+    @property
+    def size(self) -> int:
+        """The observation's length."""
+        lanes = LANE_NEIGHBOUR_ITEMS if self.lane_neighbours else 0
+        return OBS_SIZE + preview_size(self.curvature_preview_m) + lanes
+
+    def record(self) -> dict[str, list[float] | bool | None]:
+        """As plain values, for evaluation.yaml and the like."""
+        rays, preview = self.ray_angles_deg, self.curvature_preview_m
+        return {
+            "ray_angles_deg": None if rays is None else list(rays),
+            "curvature_preview_m": None if preview is None else list(preview),
+            "lane_neighbours": self.lane_neighbours,
+        }
+
+
+PAPER_OBSERVATION = ObservationSettings()
+"""The paper's observation: its ray fan, no preview, no lane block."""

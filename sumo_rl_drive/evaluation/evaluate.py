@@ -180,10 +180,7 @@ def _evaluate(
                 "guard_override_steps": cut_in_guard.overrides if cut_in_guard else None,
                 "checkpoint": str(recorded) if recorded else None,
                 "action_frame": env.action_frame,
-                "ray_angles_deg": list(env.ray_angles_deg) if env.ray_angles_deg else None,
-                "curvature_preview_m": (
-                    list(env.curvature_preview_m) if env.curvature_preview_m else None
-                ),
+                **env.observation_settings.record(),
                 "scenario": str(Path(scenario_file).resolve()),
                 "network": str(sc.network_path),
                 "ring_length_m": env.geometry.length,

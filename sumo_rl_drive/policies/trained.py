@@ -15,7 +15,7 @@ def policy_env(
     ckpt: Checkpoint, scenario: str | Path | Scenario, ego_driver: EgoDriver = "policy"
 ) -> HighwayCruiseEnv:
     """The highway env on ``scenario`` with the env settings ``ckpt`` was trained in (its
-    action frame, ray fan and curvature preview).
+    action frame and observation).
 
     Raises:
         CheckpointError: the checkpoint's networks do not fit this env's spaces.
@@ -24,8 +24,7 @@ def policy_env(
         scenario,
         ego_driver=ego_driver,
         action_frame=ckpt.action_frame,
-        ray_angles_deg=ckpt.agent.ray_angles_deg,
-        curvature_preview_m=ckpt.agent.curvature_preview_m,
+        observation=ckpt.agent.observation,
     )
     obs_shape, action_shape = env.observation_space.shape, env.action_space.shape
     if (obs_shape, action_shape) != ((ckpt.obs_size,), (ckpt.action_size,)):

@@ -177,7 +177,8 @@ def test_the_circuit_teachers_drive_a_circuit_from_random_starts(
     assert ckpt.payload["distilled"]["from"] == str(agent)
     env = policy_env(ckpt, course)  # evaluation sees through the agent's ray fan
     try:
-        assert env.ray_angles_deg == load_agent(agent).ray_angles_deg is not None
+        assert env.observation_settings.ray_angles_deg == load_agent(agent).ray_angles_deg
+        assert env.observation_settings.ray_angles_deg is not None
     finally:
         env.close()
     fresh = fresh_checkpoint(ckpt.agent, ckpt.obs_size, ckpt.action_size, cfg.seed)

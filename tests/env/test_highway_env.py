@@ -27,6 +27,7 @@ from helpers import LEFT_NET, RIGHT_NET, ROOT
 
 from sumo_rl_drive import ENV_ID
 from sumo_rl_drive.env.highway import HighwayCruiseEnv
+from sumo_rl_drive.env.settings import ObservationSettings
 from sumo_rl_drive.scenario import Scenario, load_scenario, scenario_from_dict
 
 pytestmark = pytest.mark.sumo
@@ -139,7 +140,7 @@ def test_make_with_a_path_and_with_a_scenario(make, monkeypatch):
 def test_check_env_passes_without_warnings(make, preview):
     from gymnasium.utils.env_checker import check_env
 
-    env = make(curvature_preview_m=preview)  # the preview adds its 3 windows
+    env = make(observation=ObservationSettings(curvature_preview_m=preview))  # 3 windows
     assert env.observation_space.shape == (54 + (0 if preview is None else 3),)
     try:
         from sumo_rl_drive.env.render import draw_frame  # noqa: F401
@@ -375,7 +376,7 @@ def test_the_ray_fan_is_an_env_setting(make):
     start = fixed_start(position_m=20.0)
 
     def first_obs(fan: list[float] | None) -> np.ndarray:
-        return make(start, ray_angles_deg=fan).reset(seed=0)[0]
+        return make(start, observation=ObservationSettings(fan)).reset(seed=0)[0]
 
     default = first_obs(None)
     np.testing.assert_array_equal(first_obs(list(range(-90, 91, 20))), default)
@@ -384,7 +385,7 @@ def test_the_ray_fan_is_an_env_setting(make):
     assert ahead[8] > default[8] and ahead[9] > default[9]  # the two middle rays
     assert ahead[4] == default[4] and ahead[13] == default[13]  # ±90° in both fans
     with pytest.raises(ValueError, match="ray_angles_deg: must be symmetric"):
-        make(start, ray_angles_deg=[-90, -70, -50, -30, -10, 10, 30, 50, 70, 80])
+        make(start, observation=ObservationSettings((-90, -70, -50, -30, -10, 10, 30, 50, 70, 80)))
 
 
 def test_unknown_action_frame_is_a_value_error(make):

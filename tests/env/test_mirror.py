@@ -10,6 +10,7 @@ import pytest
 from sumo_rl_drive.cli import main
 from sumo_rl_drive.env.highway import HighwayCruiseEnv
 from sumo_rl_drive.env.observation import OBS_SIZE, mirror_observation
+from sumo_rl_drive.env.settings import ObservationSettings
 from sumo_rl_drive.policies.curve_speed import CurveSpeedDriver
 
 COURSE = """\
@@ -83,7 +84,7 @@ def _drive(scenario: Path, actions: np.ndarray | None) -> tuple[np.ndarray, np.n
     """The observations and actions of one episode driven with ``actions`` (None: by the
     curve-speed baseline); one SUMO per process: one env at a time."""
     env = HighwayCruiseEnv(
-        scenario, action_frame="road", ray_angles_deg=FAN, curvature_preview_m=PREVIEW
+        scenario, action_frame="road", observation=ObservationSettings(FAN, PREVIEW)
     )
     driver = CurveSpeedDriver()
     try:

@@ -20,6 +20,7 @@ action_frame: lane
 # the lane block: per lane (traveling, passing) the nearest car ahead and behind, the car
 # slots sorted by lane (sumo_rl_drive/env/observation.py); offline, on 45k states of the
 # cruise teacher, it cut the fit's wrong-lane share on held-out episodes from 9.6 % to 6.7 %
+# (agents/generalist-attempts/lane-block/lane_block_fit.py)
 lane_neighbours: true
 # 8 windows, 10-15 m long near the car, 70 m at 300 m (agents/a3c-highway-preview.yaml)
 curvature_preview_m: [0, 10, 25, 50, 80, 120, 170, 230, 300]

@@ -380,8 +380,9 @@ def build_parser(handlers: Mapping[str, Handler]) -> argparse.ArgumentParser:
         type=float,
         default=0.0,
         metavar="W",
-        help="with a rule teacher, a sample weighs 1 + W x the teacher's braking (-a_x in "
-        "action units): hard braking, rare in the data, counts more (default: %(default)s)",
+        help="with a rule teacher, a sample's longitudinal label weighs 1 + W x the "
+        "teacher's braking (-a_x in action units): hard braking, rare in the data, counts "
+        "more (default: %(default)s)",
     )
     di.add_argument(
         "--loss",

@@ -109,9 +109,11 @@ class DistilConfig:
     # course's every curve is driven, not only those after its start line
     random_start: bool = False
     lateral_weight: float = 1.0  # loss weight of the lateral action against the longitudinal
-    # a rule teacher's sample weighs 1 + this x its braking (-a_x, action units): the few
-    # states where the student must brake hard (a slow car just ahead after a wrong move)
-    # count as much as the many of steady driving
+    # a rule teacher's longitudinal label weighs 1 + this x its braking (-a_x, action
+    # units): the few states where the student must brake hard (a slow car just ahead after
+    # a wrong move) count as much as the many of steady driving; the lateral label weighs 1
+    # (until session 14 the whole sample weighed it: it pulled the lane choice toward the
+    # braking states', "stay behind", and the student passed less)
     brake_weight: float = 0.0
     # the error per action: squared (fits the labels' mean) or absolute (their median: where
     # a teacher's lane choice is not a function of the observation, one of the lanes)
@@ -276,16 +278,17 @@ def _distil(
     }
     driver = rules[cfg.teacher]() if cfg.teacher in rules else None
 
-    def label(obs: torch.Tensor, env: HighwayCruiseEnv) -> tuple[np.ndarray, float]:
-        """The teacher's action for this state and the sample's loss weight."""
+    def label(obs: torch.Tensor, env: HighwayCruiseEnv) -> tuple[np.ndarray, Weights]:
+        """The teacher's action for this state and the sample's loss weights."""
         if driver is not None:
             action = driver.act(env)
-            return action, 1.0 + cfg.brake_weight * max(0.0, -float(action[0]))
+            return action, (1.0 + cfg.brake_weight * max(0.0, -float(action[0])), 1.0)
         with torch.no_grad():
             wanted = teacher(obs)[0].numpy()
         before = guard.overrides
         action = guard.filter(np.clip(wanted, -1.0, 1.0), env)
-        return action, cfg.override_weight if guard.overrides > before else 1.0
+        weight = cfg.override_weight if guard.overrides > before else 1.0
+        return action, (weight, weight)
 
     rng = np.random.default_rng(cfg.seed)
     fitted = [*student.trunk.parameters(), *student.mean_head.parameters()]
@@ -341,8 +344,10 @@ def _round_lr(cfg: DistilConfig, r: int) -> float:
     return cfg.lr * (cfg.lr_final / cfg.lr) ** (r / (cfg.rounds - 1))
 
 
-Labeller = Callable[[torch.Tensor, HighwayCruiseEnv], tuple[np.ndarray, float]]
-"""``label(obs, env) -> (teacher's action, loss weight)`` for the state the env is in."""
+Weights = tuple[float, float]
+"""A sample's loss weights: its longitudinal and its lateral error's."""
+Labeller = Callable[[torch.Tensor, HighwayCruiseEnv], tuple[np.ndarray, Weights]]
+"""``label(obs, env) -> (teacher's action, loss weights)`` for the state the env is in."""
 
 
 @dataclass
@@ -351,7 +356,7 @@ class _Data:
 
     obs: list[np.ndarray]
     labels: list[np.ndarray]
-    weights: list[float]
+    weights: list[Weights]
 
 
 def _drive(
@@ -390,15 +395,18 @@ def _fit(
     student: Actor,
     obs: list[np.ndarray],
     labels: list[np.ndarray],
-    weights: list[float],
+    weights: Sequence[Weights | float],
     opt: torch.optim.Optimizer,
     cfg: DistilConfig,
     rng: np.random.Generator,
     lane_neighbours: bool = False,
 ) -> float:
-    """Weighted MSE (or L1, ``cfg.loss``) of the student's mean on all data; returns the
+    """Weighted MSE (or L1, ``cfg.loss``) of the student's mean on all data, each axis's
+    error averaged with its own weights (a sample's one weight: both axes'); returns the
     last epoch's loss (``lane_neighbours``: the observations hold the lane block)."""
-    x_np, y_np, w_np = np.asarray(obs), np.asarray(labels), np.asarray(weights)
+    x_np, y_np = np.asarray(obs), np.asarray(labels)
+    w_np = np.asarray(weights, dtype=np.float32)
+    w_np = np.repeat(w_np[:, None], 2, axis=1) if w_np.ndim == 1 else w_np
     if cfg.mirror:  # the same label in the mirror image: a_x kept, the lateral negated
         x_np = np.concatenate([x_np, mirror_observation(x_np, lane_neighbours)])
         y_np = np.concatenate([y_np, y_np * np.array([1.0, -1.0], y_np.dtype)])
@@ -416,9 +424,7 @@ def _fit(
             mean, _ = student(x[idx])
             error = mean - y[idx]
             error = error.abs() if cfg.loss == "l1" else error * error
-            if cfg.lateral_weight != 1.0:
-                error = axes * error
-            loss = (w[idx, None] * error).sum() / w[idx].sum()
+            loss = (axes * (w[idx] * error).sum(0) / w[idx].sum(0)).sum()
             opt.zero_grad()
             loss.backward()
             opt.step()

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import dataclasses
 import hashlib
+from collections.abc import Sequence
 from pathlib import Path
 from typing import Any, Literal
 
@@ -35,7 +36,10 @@ SHIPPED = ROOT / "agents" / "highway-a3c.pt"
 
 
 def _fitted(
-    obs: np.ndarray, labels: np.ndarray, weights: list[float], loss: str = "mse"
+    obs: np.ndarray,
+    labels: np.ndarray,
+    weights: Sequence[float | tuple[float, float]],
+    loss: str = "mse",
 ) -> torch.Tensor:
     """The mean of a small actor fitted to (obs, labels) with ``weights``, on ``obs``."""
     torch.manual_seed(0)
@@ -60,6 +64,15 @@ def test_overrides_weigh_more_where_labels_disagree() -> None:
     mean = _fitted(obs, labels, [10.0] * 10 + [1.0] * 10)
     expected = (10 * 0.5 - 0.5) / 11  # the weighted mean, 0.41
     np.testing.assert_allclose(mean.numpy(), expected, atol=0.05)
+
+
+def test_per_axis_weights_weigh_each_axis_on_its_own() -> None:
+    """The brake weight's shape: a heavy longitudinal label pulls a_x, not the lane."""
+    obs = np.zeros((20, 4), np.float32)
+    labels = np.array([[0.5, 0.5]] * 10 + [[-0.5, -0.5]] * 10, np.float32)
+    mean = _fitted(obs, labels, [(10.0, 1.0)] * 10 + [(1.0, 1.0)] * 10)
+    np.testing.assert_allclose(mean[:, 0].numpy(), (10 * 0.5 - 0.5) / 11, atol=0.05)
+    np.testing.assert_allclose(mean[:, 1].numpy(), 0.0, atol=0.05)
 
 
 def test_l1_fits_the_labels_median_where_the_choice_is_not_in_the_observation() -> None:
@@ -221,6 +234,30 @@ def test_a_student_with_the_curvature_preview_is_evaluated_with_it(tmp_path: Pat
     plain = fresh_checkpoint(load_agent(ROOT / "agents" / "a3c-circuit.yaml"), OBS_SIZE, 2, 0)
     with pytest.raises(CheckpointError, match=r"obs/action sizes 54/2, the env has \(68,\)"):
         policy_env(dataclasses.replace(plain, agent=ckpt.agent), course)
+
+
+@pytest.mark.sumo
+def test_a_student_with_the_lane_block_is_evaluated_with_it(tmp_path: Path) -> None:
+    from sumo_rl_drive.env.observation import LANE_NEIGHBOUR_ITEMS
+
+    agent = ROOT / "agents" / "a3c-highway-lane-block.yaml"
+    scenario = ROOT / "routes" / "validation" / "v14-middle.yaml"
+    out = tmp_path / "student.pt"
+    cfg = DistilConfig(
+        rounds=1, episodes_per_round=1, starts_per_round=0, epochs=1, length_s=3.0,
+        teacher="cruise",
+    )  # fmt: skip
+    distil(None, [scenario], out, cfg, agent=agent)
+    ckpt = read_checkpoint(out)
+    edges = load_agent(agent).curvature_preview_m
+    assert edges is not None and ckpt.agent.lane_neighbours
+    assert ckpt.obs_size == OBS_SIZE + len(edges) - 1 + LANE_NEIGHBOUR_ITEMS
+    rc = main(["evaluate", "--policy", "a3c", "--checkpoint", str(out), "--scenario",
+               str(scenario), "--episodes", "1", "--length-s", "2",
+               "--out", str(tmp_path / "ev")])  # fmt: skip
+    assert rc == 0
+    meta = yaml.safe_load((tmp_path / "ev" / EVALUATION_META).read_text(encoding="utf-8"))
+    assert meta["lane_neighbours"] is True and meta["curvature_preview_m"] == list(edges)
 
 
 @pytest.mark.parametrize(

@@ -557,3 +557,31 @@ def test_a_positive_lateral_action_steers_toward_the_traveling_side(make, route)
             assert not terminated, info
         moved[u_y] = info["lane_offset"] - p0
     assert moved[0.2] < -0.05 and moved[-0.2] > 0.05, moved  # p: -1 at the traveling-side edge
+
+
+def test_the_lane_block_is_appended_and_sorts_the_observed_cars_by_lane(make):
+    """The lane block leaves the paper's 54 items as they are and repeats the observed
+    cars' nearest per lane (checked against the env's surroundings)."""
+    from sumo_rl_drive.env.observation import LANE_NEIGHBOUR_ITEMS, OBS_SIZE, lane_neighbours
+    from sumo_rl_drive.sim.cars import CAR_LENGTH_M
+
+    def drive(observation: ObservationSettings) -> list[tuple[np.ndarray, Any]]:
+        dense = str(ROOT / "routes" / "highway-dense.yaml")
+        env = make(dense, action_frame="lane", observation=observation)
+        seen = [(env.reset(seed=3)[0], env.unwrapped.surroundings)]
+        for _ in range(20):  # in the traveling lane
+            seen.append((env.step(np.array([0.0, -0.67]))[0], env.unwrapped.surroundings))
+        return seen
+
+    plain = drive(ObservationSettings())
+    block = drive(ObservationSettings(lane_neighbours=True))
+    half = (4.8 + CAR_LENGTH_M) / 2  # the shipped ego's length
+    present = 0
+    for (obs, _), (with_block, near) in zip(plain, block, strict=True):
+        assert with_block.shape == (OBS_SIZE + LANE_NEIGHBOUR_ITEMS,)
+        np.testing.assert_array_equal(with_block[:OBS_SIZE], obs)
+        xs = near.xy[:, 0].tolist()
+        expected = lane_neighbours(xs, near.rel_speed.tolist(), near.lanes, half)
+        np.testing.assert_allclose(with_block[OBS_SIZE:], expected, atol=1e-6)
+        present += int(sum(with_block[OBS_SIZE::3]))
+    assert present > 2 * len(block)  # dense traffic: cars in several of the four places

@@ -211,3 +211,49 @@ def test_right_hand_traffic_mirrors_the_lateral_axis(right_geometry):
     np.testing.assert_allclose(obs[4:14], rays[::-1] / 200.0, rtol=1e-6)
     assert near.xy[0, 1] > 2.0  # the passing-lane car is to the ego's left ...
     assert obs[16] == pytest.approx(-near.xy[0, 1] / ob.Y_SCALE, rel=1e-6)  # ... seen right
+
+
+# ---------------------------------------------------------------------------- lane block
+
+
+def test_the_lane_block_takes_the_nearest_car_ahead_and_behind_in_each_lane():
+    half = (EGO_LEN + 2 * HALF_CAR) / 2
+    xs = [30.0, 12.0, -8.0, -50.0, 3.0, 60.0]
+    rel = [-2.0, -4.0, 1.0, 6.0, 10.0, 200.0]
+    lanes = [0, 0, 0, 0, 1, 1]
+    block = ob.lane_neighbours(xs, rel, lanes, half)
+    assert len(block) == ob.LANE_NEIGHBOUR_ITEMS
+    np.testing.assert_allclose(
+        block,
+        [
+            *(1.0, (12.0 - half) / 100, -0.2),  # traveling ahead: 12 m, not 30 m
+            *(1.0, (8.0 - half) / 100, 0.05),  # traveling behind: -8 m, not -50 m
+            *(1.0, (3.0 - half) / 100, 0.5),  # passing ahead: alongside, a negative gap
+            *(0.0, 2.0, 0.0),  # passing behind: nobody, as far as the range
+        ],
+    )
+    assert block[7] < 0  # the car alongside overlaps the ego
+    assert ob.lane_neighbours(xs[-1:], rel[-1:], lanes[-1:], half)[8] == ob.OBS_CLIP  # clipped
+
+
+def test_the_mirror_image_swaps_the_lane_blocks_lanes():
+    rng = np.random.default_rng(0)
+    obs = rng.uniform(-1, 1, size=(3, ob.OBS_SIZE + 2 + ob.LANE_NEIGHBOUR_ITEMS))
+    mirrored = ob.mirror_observation(obs, lane_neighbours=True)
+    np.testing.assert_array_equal(mirrored[:, -12:-6], obs[:, -6:])
+    np.testing.assert_array_equal(mirrored[:, -6:], obs[:, -12:-6])
+    np.testing.assert_array_equal(mirrored[:, -14:-12], -obs[:, -14:-12])  # the preview
+    np.testing.assert_array_equal(ob.mirror_observation(mirrored, lane_neighbours=True), obs)
+
+
+def test_observation_settings_size_and_record():
+    from sumo_rl_drive.a3c.config import AgentConfig
+    from sumo_rl_drive.env.settings import ObservationSettings
+
+    plain = ObservationSettings()
+    assert plain.size == ob.OBS_SIZE and plain.record()["lane_neighbours"] is False
+    full = ObservationSettings(None, [0, 50, 300], True)  # lists become tuples of floats
+    assert full.curvature_preview_m == (0.0, 50.0, 300.0)
+    assert full.size == ob.OBS_SIZE + 2 + ob.LANE_NEIGHBOUR_ITEMS
+    assert full == AgentConfig(curvature_preview_m=(0, 50, 300), lane_neighbours=True).observation
+    assert hash(full) == hash(ObservationSettings(None, (0.0, 50.0, 300.0), True))

@@ -386,12 +386,13 @@ def build_parser(handlers: Mapping[str, Handler]) -> argparse.ArgumentParser:
     )
     di.add_argument(
         "--loss",
-        choices=("mse", "l1"),
+        choices=("mse", "l1", "smooth-l1"),
         default="mse",
         help="the fit's error per action: squared (mse: the mean of the labels where the "
-        "teacher's choice is not a function of what the student sees) or absolute (l1: "
+        "teacher's choice is not a function of what the student sees), absolute (l1: "
         "their median, one of the teacher's choices, e.g. a lane, not the line between "
-        "two) (default: %(default)s)",
+        "two) or smooth-l1 (absolute beyond 0.05, squared within: the median, settled "
+        "on precisely) (default: %(default)s)",
     )
     di.add_argument(
         "--mirror",

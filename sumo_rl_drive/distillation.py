@@ -60,6 +60,10 @@ from sumo_rl_drive.scenario import Scenario
 from sumo_rl_drive.scenario_set import as_set, load_scenario_or_set
 from sumo_rl_drive.seeds import check_seed
 
+LOSSES = ("mse", "l1", "smooth-l1")
+SMOOTH_L1_BETA = 0.05
+"""Where ``smooth-l1`` turns from squared to absolute [action units]: ~0.13 m of the lane
+frame's line on the shipped 3.5 m lanes."""
 TEACHER_LATERAL = 0.85
 """The curve-speed teacher's cornering, share of μg (the baseline's 0.9 left its students
 no room: a student 0.5 m off the line and 0.5 m/s fast drifted off the track)."""
@@ -116,8 +120,11 @@ class DistilConfig:
     # braking states', "stay behind", and the student passed less)
     brake_weight: float = 0.0
     # the error per action: squared (fits the labels' mean) or absolute (their median: where
-    # a teacher's lane choice is not a function of the observation, one of the lanes)
-    loss: Literal["mse", "l1"] = "mse"
+    # a teacher's lane choice is not a function of the observation, one of the lanes);
+    # smooth-l1 is absolute beyond SMOOTH_L1_BETA and squared within (the median too, but
+    # the fit settles on it: under the absolute error's constant pull an L1 student's lane
+    # line sat 0.03-0.1 (action units, quartiles) off the label, 0.1-0.25 m)
+    loss: Literal["mse", "l1", "smooth-l1"] = "mse"
     mirror: bool = False  # also fit every sample's mirror image (module docstring; circuits)
 
 
@@ -180,8 +187,8 @@ def distil(
         raise ConfigError(f"distil: --length {cfg.length_s} must be > 0 s")
     if not (math.isfinite(cfg.brake_weight) and cfg.brake_weight >= 0):
         raise ConfigError(f"distil: --brake-weight {cfg.brake_weight} must be >= 0")
-    if cfg.loss not in ("mse", "l1"):
-        raise ConfigError(f"distil: --loss {cfg.loss!r}: allowed mse, l1")
+    if cfg.loss not in LOSSES:
+        raise ConfigError(f"distil: --loss {cfg.loss!r}: allowed {', '.join(LOSSES)}")
     if not (math.isfinite(cfg.lateral_weight) and cfg.lateral_weight > 0):
         raise ConfigError(f"distil: --lateral-weight {cfg.lateral_weight} must be > 0")
     rates = [cfg.lr] if cfg.lr_final is None else [cfg.lr, cfg.lr_final]
@@ -423,10 +430,21 @@ def _fit(
             idx = order[i : i + cfg.batch_size]
             mean, _ = student(x[idx])
             error = mean - y[idx]
-            error = error.abs() if cfg.loss == "l1" else error * error
+            error = _error(error, cfg.loss)
             loss = (axes * (w[idx] * error).sum(0) / w[idx].sum(0)).sum()
             opt.zero_grad()
             loss.backward()
             opt.step()
             total += float(loss.detach()) * len(idx)
     return total / len(x)
+
+
+def _error(error: torch.Tensor, loss: str) -> torch.Tensor:
+    """The loss per element of ``error`` (student - label), :data:`LOSSES`."""
+    if loss == "l1":
+        return error.abs()
+    if loss == "smooth-l1":
+        return torch.nn.functional.smooth_l1_loss(
+            error, torch.zeros_like(error), reduction="none", beta=SMOOTH_L1_BETA
+        )
+    return error * error

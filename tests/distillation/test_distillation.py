@@ -82,6 +82,8 @@ def test_l1_fits_the_labels_median_where_the_choice_is_not_in_the_observation() 
     labels = np.array([[0.0, 0.67]] * 15 + [[0.0, -0.67]] * 5, np.float32)
     np.testing.assert_allclose(_fitted(obs, labels, [1.0] * 20)[:, 1], 0.335, atol=0.05)
     np.testing.assert_allclose(_fitted(obs, labels, [1.0] * 20, "l1")[:, 1], 0.67, atol=0.05)
+    smooth = _fitted(obs, labels, [1.0] * 20, "smooth-l1")[:, 1]  # the median, too
+    np.testing.assert_allclose(smooth, 0.67, atol=0.05)
 
 
 @pytest.mark.parametrize(

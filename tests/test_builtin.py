@@ -44,7 +44,7 @@ def test_bare_names_are_the_shipped_files() -> None:
     assert resolve_checkpoint("circuit-a3c") == ROOT / "agents" / "circuit-a3c.pt"
     assert builtin.names(builtin.SCENARIO) == SCENARIOS
     assert builtin.names(builtin.AGENT) == AGENTS
-    assert builtin.names(builtin.CHECKPOINT) == CHECKPOINTS == ["circuit-a3c", "highway-a3c"]
+    assert builtin.names(builtin.CHECKPOINT) == CHECKPOINTS == ["circuit-a3c", "highway-a3c", "highway-a3c-v1"]
 
 
 def test_the_defaults_are_shipped() -> None:
@@ -192,8 +192,9 @@ def test_agent_list(capsys: pytest.CaptureFixture[str]) -> None:
     lines = _lines(capsys, ["agent", "list"])
     assert [line.split()[0] for line in lines] == AGENTS + CHECKPOINTS
     assert all(line.split()[1] == "--agent" for line in lines[: len(AGENTS)])
-    assert lines[-1].split()[1] == "--checkpoint"
-    assert "evaluate --policy a3c's default" in lines[-1]
+    assert all(line.split()[1] == "--checkpoint" for line in lines[len(AGENTS) :])
+    (default,) = [line for line in lines if "evaluate --policy a3c's default" in line]
+    assert default.split()[0] == "highway-a3c"
     assert "A3C as in the paper's appendix (Table 2)." in lines[AGENTS.index("a3c-paper")]
 
 

@@ -11,16 +11,22 @@ from sumo_rl_drive.env.observation import OBS_SIZE
 from sumo_rl_drive.policies.trained import policy_env
 
 SHIPPED = ROOT / "agents" / "highway-a3c.pt"
+V1 = ROOT / "agents" / "highway-a3c-v1.pt"  # shipped until session 14
 
 
-def test_shipped_policy_loads_and_acts_deterministically() -> None:
-    actor, ckpt = load_policy(SHIPPED)
-    assert (ckpt.obs_size, ckpt.action_size) == (OBS_SIZE, 2)
-    assert ckpt.progress.global_step > 1_000_000
-    obs = np.zeros(OBS_SIZE, dtype=np.float32)
-    a1, a2 = actor.act(obs), actor.act(obs)
-    assert a1.shape == (2,) and np.all(np.abs(a1) <= 1.0)
-    np.testing.assert_array_equal(a1, a2)  # the mean action: deterministic
+def test_shipped_policies_load_and_act_deterministically() -> None:
+    actor, ckpt = load_policy(SHIPPED)  # the generalist: distilled, lane frame, lane block
+    assert ckpt.action_frame == "lane" and ckpt.agent.lane_neighbours
+    assert (ckpt.obs_size, ckpt.action_size) == (ckpt.agent.observation.size, 2)
+    assert ckpt.payload["distilled"]["config"]["teacher"] == "cruise"
+    old, v1 = load_policy(V1)
+    assert (v1.obs_size, v1.action_size) == (OBS_SIZE, 2)
+    assert v1.progress.global_step > 1_000_000
+    for policy, size in ((actor, ckpt.obs_size), (old, OBS_SIZE)):
+        obs = np.zeros(size, dtype=np.float32)
+        a1, a2 = policy.act(obs), policy.act(obs)
+        assert a1.shape == (2,) and np.all(np.abs(a1) <= 1.0)
+        np.testing.assert_array_equal(a1, a2)  # the mean action: deterministic
 
 
 @pytest.mark.sumo
@@ -29,8 +35,8 @@ def test_shipped_policy_drives_the_first_30_s_of_an_evaluation_episode(route: st
     """Seed 1000 is evaluation episode 0 of the README table (a full 200 s there): the
     first 30 s stay on the road, collision-free, mostly in the passing lane above
     100 km/h. Fails if the env's observation or action semantics drift from the ones the
-    policy was trained with; on the right-hand ring (never trained on) it fails without
-    the driving-side mirroring of observation and action."""
+    policy was trained with; on the right-hand ring it fails without the driving-side
+    mirroring of observation and action (the lane block, the lane frame)."""
 
     actor, ckpt = load_policy(SHIPPED)
     env = policy_env(ckpt, ROOT / "routes" / route)
@@ -51,8 +57,8 @@ def test_shipped_policy_drives_the_first_30_s_of_an_evaluation_episode(route: st
 @pytest.mark.sumo
 def test_shipped_policy_waits_for_the_car_closing_at_the_risky_starts() -> None:
     """Seeds 2010, 2043, 2057, 2069 and 2094 (validation starts) put a 130 km/h car just
-    behind in the passing lane; the A3C policy the shipped one was distilled from moves
-    over in front of it and is hit within 3 s in all five."""
+    behind in the passing lane; the A3C policy that agents/highway-a3c-v1.pt was
+    distilled from moves over in front of it and is hit within 3 s in all five."""
     actor, ckpt = load_policy(SHIPPED)
     env = policy_env(ckpt, ROOT / "routes" / "highway.yaml")
     try:

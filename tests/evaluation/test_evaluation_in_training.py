@@ -17,7 +17,9 @@ def test_the_shipped_policy_is_evaluated_on_fixed_seeds_with_one_env() -> None:
     ckpt = read_checkpoint(ROOT / "agents" / "highway-a3c.pt")
     sc = load_scenario(ROUTES / "highway.yaml")
     short = sc.model_copy(update={"episode": sc.episode.model_copy(update={"length_s": 5.0})})
-    evaluator = HighwayEvaluator((short,), episodes=2, seed=1000, action_frame=ckpt.action_frame)
+    evaluator = HighwayEvaluator(
+        (short,), 2, 1000, action_frame=ckpt.action_frame, observation=ckpt.agent.observation
+    )
     args = (ckpt.payload["actor"], ckpt.agent, ckpt.obs_size, ckpt.action_size)
     (first,) = evaluator(*args)
     env = in_training._cached["env"]

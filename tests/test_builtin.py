@@ -44,7 +44,11 @@ def test_bare_names_are_the_shipped_files() -> None:
     assert resolve_checkpoint("circuit-a3c") == ROOT / "agents" / "circuit-a3c.pt"
     assert builtin.names(builtin.SCENARIO) == SCENARIOS
     assert builtin.names(builtin.AGENT) == AGENTS
-    assert builtin.names(builtin.CHECKPOINT) == CHECKPOINTS == ["circuit-a3c", "highway-a3c", "highway-a3c-v1"]
+    assert (
+        builtin.names(builtin.CHECKPOINT)
+        == CHECKPOINTS
+        == ["circuit-a3c", "highway-a3c", "highway-a3c-v1"]
+    )
 
 
 def test_the_defaults_are_shipped() -> None:

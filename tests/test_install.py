@@ -119,7 +119,15 @@ def test_the_wheel_carries_the_data_and_nothing_else(wheel: Path) -> None:
             assert z.read(name) == (ROOT / rel).read_bytes(), name
     tops = {n.split("/")[0] for n in names}
     assert tops == {"sumo_rl_drive", "sumo_rl_drive-0.1.0.dist-info"}
-    junk = ("*/runs/*", "runs/*", "tests/*", "*__pycache__*", "*.pyc", "*/highway-a3c/*")
+    junk = (
+        "*/runs/*",
+        "runs/*",
+        "tests/*",
+        "*__pycache__*",
+        "*.pyc",
+        "*/highway-a3c/*",
+        "*/highway-a3c-v1/*",
+    )
     assert [n for n in names if any(fnmatch.fnmatch(n, p) for p in junk)] == []
     code = {n for n in names if n.startswith("sumo_rl_drive/") and n not in data}
     assert code == {p.relative_to(ROOT).as_posix() for p in (ROOT / "sumo_rl_drive").rglob("*.py")}

@@ -14,7 +14,12 @@ import pytest
 import torch
 import yaml
 
-from sumo_rl_drive.a3c.checkpoint import fresh_checkpoint, load_policy, read_checkpoint
+from sumo_rl_drive.a3c.checkpoint import (
+    Checkpoint,
+    fresh_checkpoint,
+    load_policy,
+    read_checkpoint,
+)
 from sumo_rl_drive.a3c.config import AgentConfig, load_agent
 from sumo_rl_drive.a3c.networks import build_models
 from sumo_rl_drive.cli import main
@@ -212,26 +217,38 @@ def test_the_teacher_plans_as_far_as_the_student_sees() -> None:
     assert teacher_preview_m(near) == RAY_RANGE_M - TEACHER_MARGIN_M
 
 
+def _distilled_and_evaluated(
+    tmp_path: Path,
+    agent: Path,
+    scenario: Path,
+    teacher: Literal["cruise", "curve-speed"],
+    random_start: bool = False,
+) -> tuple[Checkpoint, dict[str, Any]]:
+    """A one-round student of ``agent``'s fresh networks and the evaluation.yaml of a 3 s
+    evaluation of it on ``scenario``."""
+    out = tmp_path / "student.pt"
+    cfg = DistilConfig(
+        rounds=1, episodes_per_round=1, starts_per_round=0, epochs=1, length_s=5.0,
+        teacher=teacher, random_start=random_start,
+    )  # fmt: skip
+    distil(None, [scenario], out, cfg, agent=agent)
+    rc = main(["evaluate", "--policy", "a3c", "--checkpoint", str(out), "--scenario",
+               str(scenario), "--episodes", "1", "--length-s", "3",
+               "--out", str(tmp_path / "ev")])  # fmt: skip
+    assert rc == 0
+    meta = yaml.safe_load((tmp_path / "ev" / EVALUATION_META).read_text(encoding="utf-8"))
+    return read_checkpoint(out), meta
+
+
 @pytest.mark.sumo
 def test_a_student_with_the_curvature_preview_is_evaluated_with_it(tmp_path: Path) -> None:
     agent = ROOT / "agents" / "a3c-circuit-preview.yaml"
     course = ROOT / "routes" / "circuits" / "course-03.yaml"
-    out = tmp_path / "student.pt"
-    cfg = DistilConfig(
-        rounds=1, episodes_per_round=1, starts_per_round=0, epochs=1, length_s=5.0,
-        teacher="curve-speed", random_start=True,
-    )  # fmt: skip
-    distil(None, [course], out, cfg, agent=agent)
+    ckpt, meta = _distilled_and_evaluated(tmp_path, agent, course, "curve-speed", True)
     edges = load_agent(agent).curvature_preview_m
     assert edges is not None
-    ckpt = read_checkpoint(out)
     assert ckpt.obs_size == OBS_SIZE + len(edges) - 1
-    rc = main(["evaluate", "--policy", "a3c", "--checkpoint", str(out), "--scenario",
-               str(course), "--episodes", "1", "--length-s", "3",
-               "--out", str(tmp_path / "ev")])  # fmt: skip
-    assert rc == 0
-    meta = yaml.safe_load((tmp_path / "ev" / EVALUATION_META).read_text(encoding="utf-8"))
-    assert meta["curvature_preview_m"] == list(edges)
+    assert meta["curvature_preview_m"] == list(edges) and meta["lane_neighbours"] is False
     # a checkpoint whose networks take the 54 items alone does not fit the preview's env
     plain = fresh_checkpoint(load_agent(ROOT / "agents" / "a3c-circuit.yaml"), OBS_SIZE, 2, 0)
     with pytest.raises(CheckpointError, match=r"obs/action sizes 54/2, the env has \(68,\)"):
@@ -244,21 +261,10 @@ def test_a_student_with_the_lane_block_is_evaluated_with_it(tmp_path: Path) -> N
 
     agent = ROOT / "agents" / "a3c-highway-lane-block.yaml"
     scenario = ROOT / "routes" / "validation" / "v14-middle.yaml"
-    out = tmp_path / "student.pt"
-    cfg = DistilConfig(
-        rounds=1, episodes_per_round=1, starts_per_round=0, epochs=1, length_s=3.0,
-        teacher="cruise",
-    )  # fmt: skip
-    distil(None, [scenario], out, cfg, agent=agent)
-    ckpt = read_checkpoint(out)
+    ckpt, meta = _distilled_and_evaluated(tmp_path, agent, scenario, "cruise")
     edges = load_agent(agent).curvature_preview_m
     assert edges is not None and ckpt.agent.lane_neighbours
     assert ckpt.obs_size == OBS_SIZE + len(edges) - 1 + LANE_NEIGHBOUR_ITEMS
-    rc = main(["evaluate", "--policy", "a3c", "--checkpoint", str(out), "--scenario",
-               str(scenario), "--episodes", "1", "--length-s", "2",
-               "--out", str(tmp_path / "ev")])  # fmt: skip
-    assert rc == 0
-    meta = yaml.safe_load((tmp_path / "ev" / EVALUATION_META).read_text(encoding="utf-8"))
     assert meta["lane_neighbours"] is True and meta["curvature_preview_m"] == list(edges)
 
 

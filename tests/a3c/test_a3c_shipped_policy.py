@@ -94,3 +94,22 @@ def test_the_circuit_policy_laps_the_held_out_course() -> None:
     finally:
         env.close()
     assert travelled > env.geometry.length  # more than a lap in 150 s
+
+
+@pytest.mark.sumo
+def test_the_generalist_drives_a_validation_cell_where_v1_crashed() -> None:
+    """v13 (an empty traveling lane beside 120 km/h traffic, a 3 km ring with 280 m
+    curves): agents/highway-a3c-v1.pt crashed in 9 of its 10 grid episodes; the
+    generalist drives the first 60 s of episode 0 clean, faster than 100 km/h."""
+    actor, ckpt = load_policy(SHIPPED)
+    env = policy_env(ckpt, ROOT / "routes" / "validation" / "v13-empty-traveling.yaml")
+    try:
+        obs, _ = env.reset(seed=1000)
+        speeds = []
+        for _ in range(600):
+            obs, _, terminated, truncated, info = env.step(actor.act(obs))
+            assert not (terminated or truncated), info
+            speeds.append(info["speed_kmh"])
+    finally:
+        env.close()
+    assert np.mean(speeds[100:]) > 100.0

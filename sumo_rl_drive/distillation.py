@@ -116,8 +116,8 @@ class DistilConfig:
     # a rule teacher's longitudinal label weighs 1 + this x its braking (-a_x, action
     # units): the few states where the student must brake hard (a slow car just ahead after
     # a wrong move) count as much as the many of steady driving; the lateral label weighs 1
-    # (until session 14 the whole sample weighed it: it pulled the lane choice toward the
-    # braking states', "stay behind", and the student passed less)
+    # (until session 14 the whole sample did, so the braking states' lane choice, "stay
+    # behind", weighed more too)
     brake_weight: float = 0.0
     # the error per action: squared (fits the labels' mean) or absolute (their median: where
     # a teacher's lane choice is not a function of the observation, one of the lanes);
@@ -302,6 +302,7 @@ def _distil(
     opt = torch.optim.Adam(fitted, lr=cfg.lr)
     data = _Data([], [], [])
     n, starts_seed = len(scenarios), cfg.seed + cfg.rounds * cfg.episodes_per_round
+    lanes = ckpt.agent.lane_neighbours  # the observations hold the lane block
     reports = []
     for r in range(cfg.rounds):
         first, overrides = len(data.weights), guard.overrides
@@ -330,7 +331,6 @@ def _distil(
                     env.close()
         for group in opt.param_groups:
             group["lr"] = _round_lr(cfg, r)
-        lanes = ckpt.agent.lane_neighbours
         loss = _fit(student, data.obs, data.labels, data.weights, opt, cfg, rng, lanes)
         steps = len(data.weights) - first
         share = (guard.overrides - overrides) / steps

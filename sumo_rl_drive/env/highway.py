@@ -127,7 +127,6 @@ class HighwayCruiseEnv(gym.Env[np.ndarray, np.ndarray]):
         except ValueError as exc:
             raise ValueError(f"curvature_preview_m: {exc}") from None
         self.observation_settings = observation
-        self._lane_block = observation.lane_neighbours
         self.ego = EgoVehicle(KinematicBicycle(self.params))
         scale = self.scenario.ego.action_scale
         self.action_scale = np.array([scale.accel_x, scale.accel_y])  # [m/s²]
@@ -255,7 +254,7 @@ class HighwayCruiseEnv(gym.Env[np.ndarray, np.ndarray]):
         near = surroundings_of(cars)
         velocity = state.velocity
         tail = [] if self._preview is None else self._preview.values(proj.s)
-        if self._lane_block:
+        if self.observation_settings.lane_neighbours:
             tail += lane_neighbours(xs, rel_speed, lanes, (length + CAR_LENGTH_M) / 2)
         obs = observation_vector(
             geometry, state, proj, xs, ys, rel_speed, velocity, self._ray_angles, tail

@@ -1,0 +1,18 @@
+# A member of routes/generalist-wide.yaml: the slow speed band on ring-r290-l3100, left-hand (a
+# radius just outside the validation grid's 120-280 m, so its cells lie inside the range).
+name: slow-r290-l3100-left
+network:
+  file: ../../networks/ring-r290-l3100-lefthand.net.xml
+  driving_side: left
+traffic:
+  traveling: {speed_kmh: [60, 80], density_per_km: [0, 30]}
+  passing: {speed_kmh: [100, 125], density_per_km: [0, 20]}
+ego:
+  start: {lane: traveling, position_m: random, speed_kmh: [50, 90]}
+  action_scale: {accel_x: 3.0, accel_y: 6.0}
+  vehicle: {}
+episode:
+  length_s: 40
+  step_length_s: 0.1
+reward: highway-paper
+seed: 0

@@ -10,9 +10,10 @@ scenario's geometry or traffic:
   it wants to drive and the passing lane is free enough; from the passing lane it moves
   back as soon as the traveling lane ahead lets it keep its speed. A move needs a gap:
   no car alongside, a car behind in the target lane that would not have to brake harder
-  than ``rear_decel`` to stay behind, and room ahead of it. A move whose gaps shrink
-  below ``abort_share`` of that before the ego's centre crosses the lane line is
-  called off.
+  than ``rear_decel`` to stay behind, and room ahead of it; a move out into the passing
+  lane needs less room (``pass_gap_m``, ``pass_headway_s``) than one back [2]. A move
+  whose gaps shrink below ``abort_share`` of that before the ego's centre crosses the
+  lane line is called off.
 
 It is the ``cruise`` policy of ``evaluate`` and ``results run``, and the teacher that
 ``distil --teacher cruise`` copies into a network.
@@ -20,10 +21,12 @@ It is the ``cruise`` policy of ``evaluate`` and ``results run``, and the teacher
 [1] highway-paper's speed and lateral-acceleration terms trade off best near 6 m/s² on a
     120 m curve (0.88 against 0.85 at 5.5); 5.8 leaves a margin under the 6 m/s² action
     scale for the lane keeping's corrections (4 episodes of v14: 1608 against 1572 at 5.5).
-[2] Gaps of 8 m and 0.6 s pass more (10 episodes of v10: 1629 against 1152; v14, 4
-    episodes: 1608 against 1600) but leave a network that copies the rule (distil
+[2] Gaps of 8 m and 0.6 s both ways pass more (10 episodes of v10: 1629 against 1152;
+    v14, 4 episodes: 1608 against 1600) but leave a network that copies the rule (distil
     --teacher cruise) too little room: its merges back into a dense traveling lane
-    crashed in 9 of 10 episodes of v12.
+    crashed in 9 of 10 episodes of v12. Out into the passing lane only, they keep most
+    of the gain (3 episodes each, seeds 1000-1002: v10 1724, v14 1615, highway-dense
+    1520, v12 1861, none crashed).
 """
 
 from __future__ import annotations
@@ -54,6 +57,8 @@ class CruiseDriver:
         rear_decel: float = 1.5,  # a car behind in the target lane brakes at most this [m/s²]
         min_gap_m: float = 10.0,  # bumper gap needed ahead and behind in the target lane [m] [2]
         rear_headway_s: float = 0.8,  # ... plus this time gap at the rear car's speed [s]
+        pass_gap_m: float = 8.0,  # min_gap_m for a move into the passing lane [m] [2]
+        pass_headway_s: float = 0.6,  # rear_headway_s for a move into the passing lane [s]
         dt_ahead: float = 0.1,  # the curvature is read this far ahead (steering lag) [s]
         abort_share: float = 0.5,  # a move goes on while gaps are this share of the need
     ) -> None:
@@ -62,7 +67,8 @@ class CruiseDriver:
         self.curve_accel, self.curve_decel = curve_accel, curve_decel
         self.slower = slower_kmh * MS_PER_KMH
         self.lookahead_s, self.rear_decel = lookahead_s, rear_decel
-        self.min_gap_m, self.rear_headway_s = min_gap_m, rear_headway_s
+        # (bumper gap [m], rear time gap [s]) needed to move into lane 0 and lane 1
+        self.gaps = ((min_gap_m, rear_headway_s), (pass_gap_m, pass_headway_s))
         self.keep = tuple(
             LaneKeepingDriver(lane=k, desired_speed_kmh=desired_speed_kmh) for k in (0, 1)
         )
@@ -152,19 +158,20 @@ class CruiseDriver:
     ) -> bool:
         """Whether the ego fits into ``lane`` now (see the module docstring), with
         ``share`` of the gaps it needs to start a move."""
+        min_gap, rear_headway = self.gaps[lane]
         for (x, _), rel, car_lane in zip(near.xy, near.rel_speed, near.lanes, strict=False):
             if car_lane != lane:
                 continue
             gap = abs(x) - half  # bumper to bumper [m]
-            if gap < self.min_gap_m:
+            if gap < min_gap:
                 return False
             if x < 0:  # behind: closing at rel, it must stay behind braking gently
                 v_rear = v + rel
-                need = self.min_gap_m + self.rear_headway_s * v_rear
+                need = min_gap + rear_headway * v_rear
                 if rel > 0:
                     need += rel * rel / (2 * self.rear_decel)
             else:  # ahead: if slower, the ego must not have to brake hard behind it
-                need = self.min_gap_m + 0.5 * v
+                need = min_gap + 0.5 * v
                 if rel < 0:
                     need += rel * rel / (2 * self.rear_decel)
             if gap < share * need:

@@ -108,6 +108,20 @@ def test_no_return_while_the_traveling_lane_ahead_is_slow(g: Any) -> None:
     assert driver.target == 1 and driver.lane_changes == 0
 
 
+@pytest.mark.parametrize("lane", [0, 1])
+def test_a_move_out_needs_less_room_than_a_move_back(g: Any, lane: int) -> None:
+    # a car 27 m behind (bumper to bumper) in the target lane at the ego's 90 km/h: room
+    # enough to pull out (8 m + 0.6 s = 23 m), not to merge back (10 m + 0.8 s = 30 m)
+    slow_leader = (40.0, 0, 80 * KMH)  # a reason to leave the traveling lane
+    other = 1 - lane
+    cars = [(-32.0, other, 90 * KMH)] + ([slow_leader] if lane == 0 else [])
+    env = situation(g, STRAIGHT_S, g.lane_centre_d(lane), 90 * KMH, *cars)
+    driver = CruiseDriver()
+    driver.accelerations(env)
+    assert driver.target == 1  # out: it moves over; back: it stays out
+    assert driver.lane_changes == (1 if lane == 0 else 0)
+
+
 def test_a_move_is_called_off_when_a_car_comes_alongside(g: Any) -> None:
     d_mid = 0.7 * g.lane_centre_d(0)  # on its way, its centre still in the traveling lane
     free = situation(g, STRAIGHT_S, d_mid, 90 * KMH, (40.0, 0, 80 * KMH))

@@ -27,6 +27,9 @@ It is the ``cruise`` policy of ``evaluate`` and ``results run``, and the teacher
     crashed in 9 of 10 episodes of v12. Out into the passing lane only, they keep most
     of the gain (3 episodes each, seeds 1000-1002: v10 1724, v14 1615, highway-dense
     1520, v12 1861, none crashed).
+[3] SUMO's cars brake at up to 4.5 m/s²; asking at most 2.5 of a car behind instead of
+    1.5 lets the rule pull out in front of the 130 km/h lane of highway-dense (3
+    episodes, seeds 1000-1002: 1629 against 1520; v03 and v11 unchanged, none crashed).
 """
 
 from __future__ import annotations
@@ -54,7 +57,7 @@ class CruiseDriver:
         # traveling lane's speed term falls below 0.90/0.95, i.e. 10.4 km/h under 110
         slower_kmh: float = 11.0,
         lookahead_s: float = 5.0,  # leaders within this time gap count [s]
-        rear_decel: float = 1.5,  # a car behind in the target lane brakes at most this [m/s²]
+        rear_decel: float = 2.5,  # a car behind in the target lane brakes at most this [m/s²] [3]
         min_gap_m: float = 10.0,  # bumper gap needed ahead and behind in the target lane [m] [2]
         rear_headway_s: float = 0.8,  # ... plus this time gap at the rear car's speed [s]
         pass_gap_m: float = 8.0,  # min_gap_m for a move into the passing lane [m] [2]

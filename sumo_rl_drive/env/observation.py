@@ -39,7 +39,7 @@ from typing import NamedTuple
 import numpy as np
 
 from sumo_rl_drive.sim.bridge import CarState
-from sumo_rl_drive.sim.cars import CAR_LENGTH_M, centre_of
+from sumo_rl_drive.sim.cars import CAR_LENGTH_M
 from sumo_rl_drive.sim.road import Projection, RoadGeometry
 from sumo_rl_drive.vehicle.model import VehicleState
 
@@ -105,6 +105,7 @@ def wrap_angle(a: float) -> float:
 
 
 _PI, _TWO_PI = math.pi, 2 * math.pi  # wrap_angle's constants, for the inlined copies
+_HALF_CAR = CAR_LENGTH_M / 2  # centre_of's shift, for its inlined copy
 
 
 NearCars = tuple[
@@ -117,7 +118,8 @@ def nearest_cars(
     ego: VehicleState, ego_length: float, ego_lane: int, cars: dict[str, CarState]
 ) -> NearCars:
     """:func:`surroundings` as plain tuples of floats (what the env steps with)."""
-    c, s = math.cos(ego.yaw), math.sin(ego.yaw)
+    cos, sin = math.cos, math.sin
+    c, s = cos(ego.yaw), sin(ego.yaw)
     ex, ey, speed = ego.x, ego.y, ego.speed
     reach2 = CAR_RANGE_M * CAR_RANGE_M
     half_lengths = (ego_length + CAR_LENGTH_M) / 2
@@ -125,9 +127,8 @@ def nearest_cars(
     append = rows.append
     gap = math.inf  # from every car in range, not only the N_CARS observed
     for vid, (fx, fy, heading, car_speed, lane) in cars.items():
-        cx, cy = centre_of(fx, fy, heading)
-        cx -= ex
-        cy -= ey
+        cx = fx - _HALF_CAR * cos(heading) - ex  # centre_of(...) from the ego's centre
+        cy = fy - _HALF_CAR * sin(heading) - ey
         dist2 = cx * cx + cy * cy
         if dist2 <= reach2:
             x = c * cx + s * cy

@@ -39,7 +39,7 @@ from sumo_rl_drive.env.settings import (
     EgoDriver,
     ObservationSettings,
 )
-from sumo_rl_drive.reward.items import StepData
+from sumo_rl_drive.reward.items import step_data
 from sumo_rl_drive.scenario import Scenario
 from sumo_rl_drive.scenario_set import ScenarioSet, as_set, load_scenario_or_set
 from sumo_rl_drive.sim.bridge import Snapshot, SumoBridge
@@ -267,7 +267,7 @@ class HighwayCruiseEnv(gym.Env[np.ndarray, np.ndarray]):
         offroad = edge_margin < 0
         v_x, v_y = velocity
         prev_accel_x, prev_accel_y = self._prev_accel
-        data = StepData(  # by position: a third faster than by keyword, every step
+        data = step_data(  # StepData(...) by position, at half its cost (every step)
             v_x * KMH_PER_MS,  # speed_kmh
             v_y,  # lateral_speed
             p,  # lane_offset

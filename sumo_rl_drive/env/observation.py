@@ -148,7 +148,8 @@ def surroundings_of(near: NearCars) -> Surroundings:
     if not ids:
         return Surroundings((), np.zeros((0, 2)), np.zeros(0), (), gap)
     values = np.array((xs, ys, rel))  # one array; xy is a (transposed) view of it
-    return Surroundings(ids, values[:2].T, values[2], lanes, gap)
+    # Surroundings(...) without its __new__ call (this runs every step)
+    return tuple.__new__(Surroundings, (ids, values[:2].T, values[2], lanes, gap))
 
 
 def surroundings(

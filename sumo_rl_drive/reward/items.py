@@ -14,7 +14,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable
-from dataclasses import dataclass
+from dataclasses import dataclass, fields
 from operator import attrgetter
 
 import numpy as np
@@ -53,6 +53,17 @@ class StepData:
     leader_gap_m: float
     # distance from the ego's footprint to the nearer road edge [m], < 0 once over it
     edge_margin_m: float = math.inf
+
+
+_STEP_FIELDS = tuple(f.name for f in fields(StepData))
+
+
+def step_data(*values: float | np.ndarray) -> StepData:
+    """``StepData(*values)``, every field given, without the frozen ``__init__``'s
+    ``object.__setattr__`` per field (the env builds one every step: half the cost)."""
+    data = object.__new__(StepData)
+    data.__dict__.update(zip(_STEP_FIELDS, values, strict=True))
+    return data
 
 
 @dataclass(frozen=True)

@@ -296,7 +296,8 @@ class SumoBridge:
             now = ls.simulation.getTime()
         except ls.TraCIException as e:
             raise SimulationError(f"SUMO failed during a step: {e}") from None
-        new, radians = tuple.__new__, math.radians  # CarState(...) without its __new__ call
+        # CarState(...) and Snapshot(...) without their __new__ call
+        new, radians = tuple.__new__, math.radians
         values = self._values
         assert values is not None  # running: start() set it
         cars: dict[str, CarState] = {}
@@ -305,7 +306,7 @@ class SumoBridge:
             # the heading as heading_from_sumo computes it
             cars[vid] = new(CarState, (x, y, radians(90.0 - angle), speed, lane))
         ego = cars.pop(EGO_ID, None)
-        return Snapshot(now, cars, collided, ego if self.sumo_drives_ego else None)
+        return new(Snapshot, (now, cars, collided, ego if self.sumo_drives_ego else None))
 
     def raw_steps_per_s(self, steps: int) -> float:
         """Time ``steps`` bare ``simulationStep`` calls (no ego move, no subscription).

@@ -208,12 +208,13 @@ class HighwayCruiseEnv(gym.Env[np.ndarray, np.ndarray]):
             u_x, u_y = act.tolist()
         if not (math.isfinite(u_x) and math.isfinite(u_y)):
             raise ValueError(f"action must be finite, got {[u_x, u_y]}")
-        a_x = min(max(u_x, -1.0), 1.0) * self._scale_x  # clipped to [-1, 1], then [m/s²]
+        u_x = -1.0 if u_x < -1.0 else (1.0 if u_x > 1.0 else u_x)  # clipped to [-1, 1]
+        a_x = u_x * self._scale_x  # [m/s²]
         if self.sumo_drives_ego:
             snap = self.bridge.step(0.0, 0.0, 0.0)
             a_x, a_y = self._adopt_sumo_ego(snap)
         else:
-            a_y = self._lateral_accel(min(max(u_y, -1.0), 1.0))
+            a_y = self._lateral_accel(-1.0 if u_y < -1.0 else (1.0 if u_y > 1.0 else u_y))
             state = self.ego.step(a_x, a_y, self.dt)
             snap = self.bridge.step(state.x, state.y, state.yaw)
         self._steps += 1
@@ -408,9 +409,9 @@ class HighwayCruiseEnv(gym.Env[np.ndarray, np.ndarray]):
         """Whether the ego's footprint overlaps an observed car's (ego-frame centres
         ``xs``, ``ys`` of the cars ``ids``, nearest first)."""
         reach = (self.params.length + CAR_LENGTH_M) / 2 + 1.0
-        ego = (state.x, state.y, state.yaw, self.params.length, self.params.width)
         for vid, x, y in zip(ids, xs, ys, strict=True):
-            if abs(x) < reach and abs(y) < 3.0:
+            if -reach < x < reach and -3.0 < y < 3.0:  # |x| < reach, |y| < 3 m
+                ego = (state.x, state.y, state.yaw, self.params.length, self.params.width)
                 car = snap.cars[vid]
                 cx, cy = centre_of(car.x, car.y, car.heading)
                 if overlap(ego, (cx, cy, car.heading, CAR_LENGTH_M, CAR_WIDTH_M)):

@@ -148,7 +148,7 @@ class RewardSpec:
             e = fn(items[item])
             evaluation[label] = e
             r_tmp *= e
-        return RewardTerms(items, evaluation, r_tmp)
+        return tuple.__new__(RewardTerms, (items, evaluation, r_tmp))  # without its __new__ call
 
     def reward(self, r_tmp: float, terminated: bool) -> float:
         """``r_tmp / (1 - γ)`` if the step reached a terminal state, else ``r_tmp``.

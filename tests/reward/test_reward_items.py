@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 from sumo_rl_drive.reward.functions import lower_threshold, target
-from sumo_rl_drive.reward.items import ITEMS, StepData
+from sumo_rl_drive.reward.items import ITEMS, StepData, step_data
 
 
 def step(**kw: Any) -> StepData:
@@ -66,6 +66,17 @@ def test_stepdata_is_frozen_with_the_agreed_fields() -> None:
     ]
     with pytest.raises(dataclasses.FrozenInstanceError):
         step().speed_kmh = 1.0  # type: ignore[misc]
+
+
+def test_step_data_builds_the_same_frozen_stepdata() -> None:
+    want = step(others_xy=np.array([[10.0, 3.5]]), others_rel_speed=np.array([-2.0]))
+    values = [getattr(want, f.name) for f in dataclasses.fields(StepData)]
+    got = step_data(*values)
+    assert type(got) is StepData and got == want
+    with pytest.raises(dataclasses.FrozenInstanceError):
+        got.speed_kmh = 1.0  # type: ignore[misc]
+    with pytest.raises(ValueError):
+        step_data(*values[:-1])  # every field must be given
 
 
 def test_registry_has_the_items_with_descriptions_and_units() -> None:

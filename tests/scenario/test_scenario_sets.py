@@ -71,9 +71,10 @@ def test_a_scenario_file_loads_as_a_scenario_and_wraps_as_a_set_of_one() -> None
     assert one.members == (sc,) and one.seed == sc.seed and one.name == sc.name
 
 
-def test_the_shipped_training_set_and_validation_grid_load() -> None:
-    s = load_scenario_or_set(ROUTES / "generalist.yaml")
-    assert isinstance(s, ScenarioSet) and len(s.members) == 10
+@pytest.mark.parametrize(("name", "size"), [("generalist", 10), ("generalist-wide", 16)])
+def test_the_shipped_training_sets_and_validation_grid_load(name: str, size: int) -> None:
+    s = load_scenario_or_set(ROUTES / f"{name}.yaml")
+    assert isinstance(s, ScenarioSet) and len(s.members) == size
     grid = sorted((ROUTES / "validation").glob("*.yaml"))
     assert len(grid) >= 12
     cells = [load_scenario(p) for p in grid]

@@ -20,7 +20,7 @@ from sumo_rl_drive.errors import ConfigError
 from sumo_rl_drive.scenario import LaneTraffic, Scenario, load_scenario, scenario_from_dict
 
 SHIPPED = sorted(
-    p for p in ROUTES.glob("*.yaml") if p.stem not in ("generalist", "circuits")
+    p for p in ROUTES.glob("*.yaml") if p.stem not in ("generalist", "generalist-wide", "circuits")
 )  # sets
 
 

@@ -215,6 +215,7 @@ def _distil(a: argparse.Namespace) -> int:
         lateral_weight=a.lateral_weight,
         loss=a.loss,
         brake_weight=a.brake_weight,
+        alongside_weight=a.alongside_weight,
         mirror=a.mirror,
     )
     scenarios = a.scenario or list(DISTIL_SCENARIOS)

@@ -385,6 +385,15 @@ def build_parser(handlers: Mapping[str, Handler]) -> argparse.ArgumentParser:
         "more (default: %(default)s)",
     )
     di.add_argument(
+        "--alongside-weight",
+        type=float,
+        default=0.0,
+        metavar="W",
+        help="with a rule teacher, a sample's lateral label weighs 1 + W where a car of "
+        "the other lane is within 30 m ahead or behind: the lane choices that decide a "
+        "crash, rare in the data, count more (default: %(default)s)",
+    )
+    di.add_argument(
         "--loss",
         choices=("mse", "l1", "smooth-l1"),
         default="mse",

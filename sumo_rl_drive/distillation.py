@@ -64,6 +64,9 @@ LOSSES = ("mse", "l1", "smooth-l1")
 SMOOTH_L1_BETA = 0.05
 """Where ``smooth-l1`` turns from squared to absolute [action units]: ~0.13 m of the lane
 frame's line on the shipped 3.5 m lanes."""
+ALONGSIDE_M = 30.0
+"""``--alongside-weight``'s reach: a car of the other lane this near ahead or behind
+(centre to centre) [m], where moving over crashes or cuts it off."""
 TEACHER_LATERAL = 0.85
 """The curve-speed teacher's cornering, share of μg (the baseline's 0.9 left its students
 no room: a student 0.5 m off the line and 0.5 m/s fast drifted off the track)."""
@@ -119,6 +122,10 @@ class DistilConfig:
     # (until session 14 the whole sample did, so the braking states' lane choice, "stay
     # behind", weighed more too)
     brake_weight: float = 0.0
+    # a rule teacher's lateral label weighs 1 + this where a car of the other lane is
+    # within ALONGSIDE_M: the rare states where the lane choice decides a crash (session
+    # 14/15 students merged onto a car beside them) count more
+    alongside_weight: float = 0.0
     # the error per action: squared (fits the labels' mean) or absolute (their median: where
     # a teacher's lane choice is not a function of the observation, one of the lanes);
     # smooth-l1 is absolute beyond SMOOTH_L1_BETA and squared within (the median too, but
@@ -187,6 +194,8 @@ def distil(
         raise ConfigError(f"distil: --length {cfg.length_s} must be > 0 s")
     if not (math.isfinite(cfg.brake_weight) and cfg.brake_weight >= 0):
         raise ConfigError(f"distil: --brake-weight {cfg.brake_weight} must be >= 0")
+    if not (math.isfinite(cfg.alongside_weight) and cfg.alongside_weight >= 0):
+        raise ConfigError(f"distil: --alongside-weight {cfg.alongside_weight} must be >= 0")
     if cfg.loss not in LOSSES:
         raise ConfigError(f"distil: --loss {cfg.loss!r}: allowed {', '.join(LOSSES)}")
     if not (math.isfinite(cfg.lateral_weight) and cfg.lateral_weight > 0):
@@ -289,7 +298,9 @@ def _distil(
         """The teacher's action for this state and the sample's loss weights."""
         if driver is not None:
             action = driver.act(env)
-            return action, (1.0 + cfg.brake_weight * max(0.0, -float(action[0])), 1.0)
+            braking = max(0.0, -float(action[0]))
+            beside = cfg.alongside_weight > 0 and car_in_other_lane(env, ALONGSIDE_M)
+            return action, (1.0 + cfg.brake_weight * braking, 1.0 + cfg.alongside_weight * beside)
         with torch.no_grad():
             wanted = teacher(obs)[0].numpy()
         before = guard.overrides
@@ -342,6 +353,20 @@ def _distil(
         if on_round is not None:
             on_round(report)
     return reports, student
+
+
+def car_in_other_lane(env: HighwayCruiseEnv, reach_m: float) -> bool:
+    """Whether an observed car of the lane the ego is not in is within ``reach_m`` ahead
+    or behind (centre to centre)."""
+    near = env.surroundings
+    if near is None:
+        return False
+    g, st = env.geometry, env.ego.state
+    lane = 0 if g.lane_offset(g.project(st.x, st.y).d) < 0 else 1  # as the cruise rule's
+    return any(
+        car_lane != lane and abs(x) < reach_m
+        for (x, _), car_lane in zip(near.xy, near.lanes, strict=False)
+    )
 
 
 def _round_lr(cfg: DistilConfig, r: int) -> float:

@@ -13,6 +13,7 @@ import pandas as pd
 import pytest
 import torch
 import yaml
+from helpers import stand_in_env
 
 from sumo_rl_drive.a3c.checkpoint import (
     Checkpoint,
@@ -28,6 +29,7 @@ from sumo_rl_drive.distillation import (
     DistilConfig,
     RoundReport,
     _fit,
+    car_in_other_lane,
     distil,
     teacher_preview_m,
 )
@@ -92,6 +94,23 @@ def test_l1_fits_the_labels_median_where_the_choice_is_not_in_the_observation() 
 
 
 @pytest.mark.parametrize(
+    ("car", "beside"),
+    [
+        ((20.0, 1, 25.0), True),  # the other lane, 20 m ahead
+        ((-25.0, 1, 35.0), True),  # ... 25 m behind
+        ((45.0, 1, 25.0), False),  # ... too far
+        ((10.0, 0, 20.0), False),  # its own lane
+    ],
+)
+def test_alongside_means_a_near_car_of_the_other_lane(
+    left_geometry: Any, car: tuple[float, int, float], beside: bool
+) -> None:
+    g = left_geometry
+    env = stand_in_env(g, 100.0, g.lane_centre_d(0), 25.0, car)
+    assert car_in_other_lane(env, 30.0) is beside
+
+
+@pytest.mark.parametrize(
     ("extra", "says"),
     [
         (["--rounds", "0"], "--rounds 0"),
@@ -99,6 +118,7 @@ def test_l1_fits_the_labels_median_where_the_choice_is_not_in_the_observation() 
         (["--starts", "-2"], "--starts -2"),
         (["--length", "0"], "--length 0"),
         (["--brake-weight", "-1"], "--brake-weight -1.0 must be >= 0"),
+        (["--alongside-weight", "nan"], "--alongside-weight nan must be >= 0"),
         (["--mirror"], "--mirror needs circuit scenarios"),  # the default highway scenarios
         (["--teacher", "racing-line"], "racing-line needs circuit scenarios"),
     ],

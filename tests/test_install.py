@@ -30,7 +30,7 @@ ROOT = Path(__file__).resolve().parents[1]
 PROJECT_FILES = ("pyproject.toml", "setup.py", "MANIFEST.in", "README.md")
 PROJECT_DIRS = ("sumo_rl_drive", *builtin.SHIPPED_DATA)
 DATA = "sumo_rl_drive/data"
-MAX_WHEEL_BYTES = 10_000_000  # the shipped policy is ~4.5 MB, ~2.5 MB compressed
+MAX_WHEEL_BYTES = 15_000_000  # four shipped policies, ~4.5 MB each, ~2.5 MB compressed
 
 
 def _run(args: list[str], cwd: Path, env: dict[str, str]) -> subprocess.CompletedProcess[str]:

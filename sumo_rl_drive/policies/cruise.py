@@ -30,6 +30,9 @@ It is the ``cruise`` policy of ``evaluate`` and ``results run``, and the teacher
 [3] SUMO's cars brake at up to 4.5 m/s²; asking at most 2.5 of a car behind instead of
     1.5 lets the rule pull out in front of the 130 km/h lane of highway-dense (3
     episodes, seeds 1000-1002: 1629 against 1520; v03 and v11 unchanged, none crashed).
+    With [2], on the validation grid and the shipped four (10 episodes each, seeds 1000):
+    clean, ahead of SUMO's driver and keep-lane in all 18 rows (17 before; highway-dense
+    1544 against 1512, v10 1839 against 1152).
 """
 
 from __future__ import annotations

@@ -125,9 +125,10 @@ class AgentConfig(BaseModel):
         default="vehicle",
         description="Frame of the policy's lateral action (sumo_rl_drive/env/settings.py): "
         "'vehicle' (the paper's, a_y = 0 drives straight on), 'road' (a_y = 0 follows the "
-        "road's curve) or 'lane' (a_y is the track position the env's lane controller "
-        "steers to). Part of the policy: evaluation builds the env with the checkpoint's "
-        "frame.",
+        "road's curve), 'lane' (a_y is the track position the env's lane controller "
+        "steers to) or 'lane-choice' (a_y picks a lane whose centre the controller holds: "
+        "> +0.25 passing, < -0.25 traveling, between: the lane picked last). Part of the "
+        "policy: evaluation builds the env with the checkpoint's frame.",
     )
     ray_angles_deg: tuple[float, ...] | None = Field(
         default=None,

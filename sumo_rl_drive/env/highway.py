@@ -34,6 +34,8 @@ from sumo_rl_drive.env.preview import CurvaturePreview, preview_edges
 from sumo_rl_drive.env.settings import (
     ACTION_FRAMES,
     EGO_DRIVERS,
+    LANE_CHOICE_BAND,
+    LANE_FRAMES,
     PAPER_OBSERVATION,
     ActionFrame,
     EgoDriver,
@@ -96,7 +98,8 @@ class HighwayCruiseEnv(gym.Env[np.ndarray, np.ndarray]):
 
         ``action_frame``: what the lateral action means (:mod:`sumo_rl_drive.env.settings`;
         ``"road"`` is a curvature feed-forward, as lateral controllers of real cars have;
-        ``"lane"`` a track position held by the env's lane controller).
+        ``"lane"`` a track position held by the env's lane controller, ``"lane-choice"``
+        a lane whose centre it holds).
         ``info["accel_y"]`` and the reward see the total.
 
         ``observation``: the observation's optional parts
@@ -146,6 +149,7 @@ class HighwayCruiseEnv(gym.Env[np.ndarray, np.ndarray]):
             raise ValueError(f"action_frame {action_frame!r}: allowed {ACTION_FRAMES}")
         self.action_frame = action_frame
         self._proj: Projection | None = None  # the ego's projection at the last observation
+        self._lane_choice = 0  # the lane frame "lane-choice" steers to: 0 traveling, 1 passing
         self._use_road(self.scenario)
         self.max_steps = self.scenario.episode.max_steps
         self.bridge = SumoBridge(
@@ -183,6 +187,7 @@ class HighwayCruiseEnv(gym.Env[np.ndarray, np.ndarray]):
         d = self.geometry.lane_centre_d(plan.ego.lane)
         x, y, heading = self.geometry.point_at(plan.ego.s, d)
         self.ego.reset(VehicleState(x, y, heading, plan.ego.speed))
+        self._lane_choice = plan.ego.lane
         snap = self.bridge.reset(plan, x, y, heading)
         self._t0 = snap.time  # the episode's time 0: sim_time_s = 0.1·k after k steps
         self._steps = 0
@@ -214,7 +219,10 @@ class HighwayCruiseEnv(gym.Env[np.ndarray, np.ndarray]):
             snap = self.bridge.step(0.0, 0.0, 0.0)
             a_x, a_y = self._adopt_sumo_ego(snap)
         else:
-            a_y = self._lateral_accel(-1.0 if u_y < -1.0 else (1.0 if u_y > 1.0 else u_y))
+            u_y = -1.0 if u_y < -1.0 else (1.0 if u_y > 1.0 else u_y)
+            a_y = self._lateral_accel(u_y)
+            if self.action_frame == "lane-choice":
+                self._lane_choice = self._chosen_lane(u_y)
             state = self.ego.step(a_x, a_y, self.dt)
             snap = self.bridge.step(state.x, state.y, state.yaw)
         self._steps += 1
@@ -366,11 +374,14 @@ class HighwayCruiseEnv(gym.Env[np.ndarray, np.ndarray]):
     def _lateral_accel(self, u_y: float) -> float:
         """The lateral acceleration [m/s², ego frame, + to the left] that the clipped
         action ``u_y`` asks for now, in the env's action frame."""
-        if self.action_frame != "lane":
+        if self.action_frame not in LANE_FRAMES:
             return u_y * self._scale_y + self.frame_lateral_accel()
         d, d_dot = self._lane_state()
         g = self.geometry
-        target = u_y * self._lane_reach * g.half_width * g.passing_sign  # p to d [m]
+        if self.action_frame == "lane-choice":
+            target = g.lane_centre_d(self._chosen_lane(u_y))
+        else:
+            target = u_y * self._lane_reach * g.half_width * g.passing_sign  # p to d [m]
         limit = abs(self._scale_y)
         pd = -LANE_KP * (d - target) - LANE_KD * d_dot
         return self.frame_lateral_accel() + min(max(pd, -limit), limit)
@@ -381,7 +392,7 @@ class HighwayCruiseEnv(gym.Env[np.ndarray, np.ndarray]):
         taken off ``a_y``, which is mirrored in right-hand traffic; in the lane frame the
         track position whose lane controller output is ``a_y``, where it is not clipped)."""
         u_x = a_x / float(self.action_scale[0])
-        if self.action_frame == "lane":
+        if self.action_frame in LANE_FRAMES:
             d, d_dot = self._lane_state()
             pd = a_y - self.frame_lateral_accel()
             return u_x, self.lane_action(d + (pd + LANE_KD * d_dot) / LANE_KP)
@@ -390,8 +401,18 @@ class HighwayCruiseEnv(gym.Env[np.ndarray, np.ndarray]):
 
     def lane_action(self, d: float) -> float:
         """The lane frame's lateral action, unclipped, that steers to the lateral offset
-        ``d`` [m from the centre line, + to the left]."""
-        return self.geometry.lane_offset(d) / self._lane_reach
+        ``d`` [m from the centre line, + to the left]; in ``lane-choice`` the one that
+        picks the lane nearer to ``d`` (the lane frame's action for its centre)."""
+        g = self.geometry
+        if self.action_frame == "lane-choice":
+            d = g.lane_centre_d(1 if g.lane_offset(d) > 0 else 0)
+        return g.lane_offset(d) / self._lane_reach
+
+    def _chosen_lane(self, u_y: float) -> int:
+        """The lane ``lane-choice``'s lateral action ``u_y`` picks (0 traveling, 1 passing)."""
+        if u_y > LANE_CHOICE_BAND:
+            return 1
+        return 0 if u_y < -LANE_CHOICE_BAND else self._lane_choice
 
     def lateral_accel_of(self, action: np.ndarray) -> float:
         """The lateral acceleration [m/s², ego frame, + to the left] that ``step(action)``

@@ -9,9 +9,13 @@ lane. ``"lane"``: ``a_y`` is the track position the car steers to (the paper's `
 side on the road): the env's lane controller (the road's ``v²·κ`` at the ego plus a
 PD on the offset and its rate, the ``keep-lane`` rule's gains, within the ``a_y`` action
 scale) turns it into the lateral acceleration, so ``a_y`` held still holds a line and an
-error in it is an offset, not a drift. Agent files set it (``AgentConfig.action_frame``),
-checkpoints carry it, and :func:`sumo_rl_drive.policies.trained.policy_env` builds the env
-in a checkpoint's frame.
+error in it is an offset, not a drift. ``"lane-choice"``: ``a_y`` picks a lane and the
+lane controller steers to its centre: above ``+LANE_CHOICE_BAND`` the passing lane, below
+``-LANE_CHOICE_BAND`` the traveling lane, in between the lane picked last (at reset the
+one the ego starts in). A policy's small lateral errors then cost nothing, and one torn
+between the lanes keeps the one it is in instead of driving on the lane line. Agent files
+set it (``AgentConfig.action_frame``), checkpoints carry it, and
+:func:`sumo_rl_drive.policies.trained.policy_env` builds the env in a checkpoint's frame.
 
 :class:`ObservationSettings` says what the observation holds besides the paper's 54
 items (its edge-ray fan, the curvature preview, the lane block); like the action frame it
@@ -27,8 +31,12 @@ from typing import Literal, get_args
 from sumo_rl_drive.env.observation import LANE_NEIGHBOUR_ITEMS, OBS_SIZE
 from sumo_rl_drive.env.preview import preview_size
 
-ActionFrame = Literal["vehicle", "road", "lane"]
+ActionFrame = Literal["vehicle", "road", "lane", "lane-choice"]
 ACTION_FRAMES: tuple[str, ...] = get_args(ActionFrame)
+LANE_FRAMES: tuple[str, ...] = ("lane", "lane-choice")
+"""The frames whose lateral action the env's lane controller turns into ``a_y``."""
+LANE_CHOICE_BAND = 0.25
+"""``lane-choice``: a lateral action within ±this keeps the lane picked last."""
 
 EgoDriver = Literal["policy", "sumo"]
 """Who drives the ego: the policy's actions, or SUMO's own models (the ``sumo`` baseline)."""

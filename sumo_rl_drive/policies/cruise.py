@@ -1,6 +1,6 @@
 """A hand-written highway driver that overtakes: the ``cruise`` baseline and teacher.
 
-:class:`LaneKeepingDriver` (lane centre PD + IDM at 110 km/h) plus two rules, both read
+:class:`LaneKeepingDriver` (lane centre PD + IDM at 110 km/h, δ = 16 [5]) plus two rules, both read
 from what the policy observes (the ten nearest cars, the road ahead), never tuned to one
 scenario's geometry or traffic:
 
@@ -8,7 +8,8 @@ scenario's geometry or traffic:
   braking toward it at ``curve_decel`` at most (the road's curvature table ahead).
 - **Lane choice.** From the traveling lane it moves over when its leader is slower than
   it wants to drive and the passing lane is free enough; from the passing lane it moves
-  back as soon as the traveling lane ahead lets it keep its speed. A move needs a gap:
+  back as soon as the traveling lane ahead lets it keep its speed, with a margin between
+  the two judgements so that it does not go back and forth [4]. A move needs a gap:
   no car alongside, a car behind in the target lane that would not have to brake harder
   than ``rear_decel`` to stay behind, and room ahead of it; a move out into the passing
   lane needs less room (``pass_gap_m``, ``pass_headway_s``) than one back [2]. A move
@@ -33,6 +34,15 @@ It is the ``cruise`` policy of ``evaluate`` and ``results run``, and the teacher
     With [2], on the validation grid and the shipped four (10 episodes each, seeds 1000):
     clean, ahead of SUMO's driver and keep-lane in all 18 rows (17 before; highway-dense
     1544 against 1512, v10 1839 against 1152).
+[4] A copy of the rule misjudges a leader's speed by a km/h or two; with one threshold
+    both ways, v12's 100 km/h traveling lane (1 km/h over it) had the session-15 student
+    change lanes 27 times an episode. With [5] (3 episodes, seeds 1000-1002, against
+    both off): v14 1647 against 1615, v09 1778 against 1754, v12 1875 against 1861, v10
+    1855 against 1847, highway-dense, v03, v11 within 4.
+[5] IDM's usual δ = 4 is flat at the desired speed: an action 0.05 low (the session-15
+    student's bias on a free road) settles 2.7 km/h under it; at δ = 16, 0.6 km/h
+    (v06-sparse-fast, 2 episodes: 1990 and 1998 against 1998 unbiased). It also follows
+    closer: at 100 km/h behind a 100 km/h car, 49 m instead of 78 (1.5 s is IDM's T).
 """
 
 from __future__ import annotations
@@ -59,6 +69,10 @@ class CruiseDriver:
         # reward the passing lane (lane term 0.90 against 0.95) pays only if the
         # traveling lane's speed term falls below 0.90/0.95, i.e. 10.4 km/h under 110
         slower_kmh: float = 11.0,
+        # back from the passing lane only behind a leader this much faster still: between
+        # the two thresholds it keeps the lane it is in, so that a copy whose thresholds
+        # are a little off does not go back and forth [4]
+        return_margin_kmh: float = 4.0,
         lookahead_s: float = 5.0,  # leaders within this time gap count [s]
         rear_decel: float = 2.5,  # a car behind in the target lane brakes at most this [m/s²] [3]
         min_gap_m: float = 10.0,  # bumper gap needed ahead and behind in the target lane [m] [2]
@@ -67,16 +81,18 @@ class CruiseDriver:
         pass_headway_s: float = 0.6,  # rear_headway_s for a move into the passing lane [s]
         dt_ahead: float = 0.1,  # the curvature is read this far ahead (steering lag) [s]
         abort_share: float = 0.5,  # a move goes on while gaps are this share of the need
+        accel_exponent: float = 16.0,  # IDM δ: stiff at the desired speed [5]
     ) -> None:
         self.dt_ahead, self.abort_share = dt_ahead, abort_share
         self.v0 = desired_speed_kmh * MS_PER_KMH
         self.curve_accel, self.curve_decel = curve_accel, curve_decel
         self.slower = slower_kmh * MS_PER_KMH
+        self.return_margin = return_margin_kmh * MS_PER_KMH
         self.lookahead_s, self.rear_decel = lookahead_s, rear_decel
         # (bumper gap [m], rear time gap [s]) needed to move into lane 0 and lane 1
         self.gaps = ((min_gap_m, rear_headway_s), (pass_gap_m, pass_headway_s))
         self.keep = tuple(
-            LaneKeepingDriver(lane=k, desired_speed_kmh=desired_speed_kmh) for k in (0, 1)
+            LaneKeepingDriver(k, desired_speed_kmh, accel_exponent=accel_exponent) for k in (0, 1)
         )
         self.target: int | None = None  # the lane it drives toward
         self.lane_changes = 0
@@ -156,7 +172,7 @@ class CruiseDriver:
             return 1 if slow and better else 0
         # passing lane: back when the traveling lane ahead lets it drive its desired speed
         # (not its speed now: behind the car it passes it would return at once)
-        free = lead[0] is None or lead[0] >= self.v0 - self.slower
+        free = lead[0] is None or lead[0] >= self.v0 - self.slower + self.return_margin
         return 0 if free else 1
 
     def _gap_ok(

@@ -11,6 +11,7 @@ import math
 import numpy as np
 
 from sumo_rl_drive.env.highway import HighwayCruiseEnv
+from sumo_rl_drive.env.settings import LANE_FRAMES
 from sumo_rl_drive.units import MS_PER_KMH
 from sumo_rl_drive.vehicle.model import VehicleState
 
@@ -33,12 +34,14 @@ class LaneKeepingDriver:
         min_gap_m: float = 2.0,  # IDM jam distance s0 [m]
         max_accel: float = 1.5,  # IDM a [m/s²]
         comfort_decel: float = 2.0,  # IDM b [m/s²]
+        accel_exponent: float = 4.0,  # IDM δ: how sharply the free-road pull ends at v0
         kp: float = 0.6,  # lateral offset gain [1/s²]
         kd: float = 1.6,  # lateral speed gain [1/s]
     ) -> None:
         self.lane = lane
         self.v0 = desired_speed_kmh * MS_PER_KMH
         self.T, self.s0, self.a, self.b = headway_s, min_gap_m, max_accel, comfort_decel
+        self.delta = accel_exponent
         self.kp, self.kd = kp, kd
 
     def accelerations(self, env: HighwayCruiseEnv) -> tuple[float, float]:
@@ -49,7 +52,7 @@ class LaneKeepingDriver:
         v = st.speed
         d_dot = lateral_speed(st, proj.road_heading)
         a_y = v * v * g.curvature(proj.s + v * 0.3) - self.kp * err - self.kd * d_dot
-        a_x = self.a * (1 - (v / self.v0) ** 4)
+        a_x = self.a * (1 - (v / self.v0) ** self.delta)
         near = env.surroundings
         if near is not None:
             for (x, _), rel, lane in zip(near.xy, near.rel_speed, near.lanes, strict=False):
@@ -73,6 +76,6 @@ def action_toward_lane(env: HighwayCruiseEnv, a_x: float, a_y: float, lane: int)
     that steers to ``lane``'s centre: in the env's lane frame the lateral action names
     that centre (the env's lane controller steers), in the others it asks for ``a_y``."""
     u_x, u_y = env.action_for(a_x, a_y)
-    if env.action_frame == "lane":
+    if env.action_frame in LANE_FRAMES:
         u_y = env.lane_action(env.geometry.lane_centre_d(lane))
     return np.clip([u_x, u_y], -1.0, 1.0).astype(np.float32)

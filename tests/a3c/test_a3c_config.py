@@ -61,7 +61,7 @@ def test_config_is_frozen() -> None:
         ("obs_normalization: 1.5\n", "obs_normalization", "valid boolean"),
         ("t_max: true\n", "t_max", "expected a number"),
         ("learning_rate: 0.1\n", "learning_rate", "allowed: hidden_sizes"),
-        ("action_frame: world\n", "action_frame", "'vehicle', 'road' or 'lane'"),
+        ("action_frame: world\n", "action_frame", "'vehicle', 'road', 'lane' or 'lane-choice'"),
         ("training_guard_penalty: -1\n", "training_guard_penalty", "greater than or equal to 0"),
         ("ray_angles_deg: [-90, 0, 90]\n", "ray_angles_deg", "must list 10 angles (got 3)"),
         (

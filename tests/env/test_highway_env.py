@@ -27,7 +27,7 @@ from helpers import LEFT_NET, RIGHT_NET, ROOT
 
 from sumo_rl_drive import ENV_ID
 from sumo_rl_drive.env.highway import HighwayCruiseEnv
-from sumo_rl_drive.env.settings import ObservationSettings
+from sumo_rl_drive.env.settings import LANE_CHOICE_BAND, ObservationSettings
 from sumo_rl_drive.scenario import Scenario, load_scenario, scenario_from_dict
 
 pytestmark = pytest.mark.sumo
@@ -368,6 +368,49 @@ def test_lane_frame_action_for_inverts_the_lane_controller(make):
         assert action[1] == pytest.approx((-0.5 if target == 0 else 0.5) / reach, abs=1e-6)
         _, _, term, trunc, _ = env.step(action)
         assert not (term or trunc)
+
+
+@pytest.mark.parametrize("net", [LEFT_NET, RIGHT_NET], ids=["left", "right"])
+def test_lane_choice_frame_picks_a_lane_and_keeps_it_within_the_band(make, net):
+    """In the lane-choice frame a_y picks a lane: started in the passing lane, an action
+    inside the band (here wobbling, as a torn policy's would) keeps it on that lane's
+    centre through a curve; a clear traveling-lane action moves it over and then the band
+    keeps it there, where the lane frame would have driven it onto the lane line."""
+    scenario = fixed_start(lane="passing", position_m=200.0, net=net)
+    env = make(scenario, action_frame="lane-choice").unwrapped
+    env.reset(seed=3)
+    rng = np.random.default_rng(0)
+    offsets = []
+    for k in range(600):
+        wobble = float(rng.uniform(-LANE_CHOICE_BAND, LANE_CHOICE_BAND))
+        u_y = -0.6 if 300 <= k < 310 else wobble
+        _, _, term, trunc, info = env.step(np.array([0.0, u_y], np.float32))
+        assert not term, info
+        offsets.append(info["lane_offset"] * env.geometry.half_width)  # [m], + passing side
+    d = np.array(offsets)
+    assert np.max(np.abs(d[:300] - 1.75)) < 0.12  # the passing lane's centre
+    assert np.max(np.abs(d[450:] + 1.75)) < 0.2  # the traveling lane's centre
+    # the cruise rule's labels in this frame pick its lane, beyond the band
+    g = env.geometry
+    assert env.lane_action(g.lane_centre_d(0)) < -LANE_CHOICE_BAND
+    assert env.lane_action(0.3 * g.lane_centre_d(1)) > LANE_CHOICE_BAND  # nearer to lane 1
+
+
+def test_lane_choice_frame_starts_each_episode_in_the_ego_s_lane(make):
+    """The lane picked last does not carry over into the next episode: a run that ends in
+    the traveling lane, then an episode started in the passing lane with a_y = 0, stays
+    in the passing lane."""
+    env = make(fixed_start(lane="passing", position_m=60.0), action_frame="lane-choice")
+    env = env.unwrapped
+    env.reset(seed=1)
+    for _ in range(100):
+        _, _, _, _, info = env.step(np.array([0.0, -1.0], np.float32))
+    assert info["lane_offset"] < 0  # over in the traveling lane
+    env.reset(seed=2)
+    for _ in range(100):
+        _, _, term, _, info = env.step(np.zeros(2, np.float32))
+        assert not term
+    assert info["lane_offset"] * env.geometry.half_width == pytest.approx(1.75, abs=0.12)
 
 
 def test_the_ray_fan_is_an_env_setting(make):

@@ -109,6 +109,28 @@ def test_no_return_while_the_traveling_lane_ahead_is_slow(g: Any) -> None:
 
 
 @pytest.mark.parametrize("lane", [0, 1])
+def test_between_the_pass_and_the_return_threshold_it_keeps_its_lane(g: Any, lane: int) -> None:
+    # a 101 km/h traveling-lane leader: not slow enough to pass (under 99 km/h), not fast
+    # enough to return behind (103 km/h and faster): it stays in whichever lane it is in
+    env = situation(g, STRAIGHT_S, g.lane_centre_d(lane), 101 * KMH, (40.0, 0, 101 * KMH))
+    driver = CruiseDriver()
+    driver.accelerations(env)
+    assert driver.target == lane and driver.lane_changes == 0
+    faster = situation(g, STRAIGHT_S, g.lane_centre_d(1), 104 * KMH, (40.0, 0, 104 * KMH))
+    driver = CruiseDriver()
+    driver.accelerations(faster)
+    assert driver.target == 0
+
+
+def test_on_a_free_road_it_pulls_hard_toward_its_desired_speed(g: Any) -> None:
+    # IDM's δ = 16: 3 km/h under 110 it still asks 0.54 m/s² (δ = 4: 0.16), so a copy
+    # whose action is off by a little settles near the desired speed, not km/h under it
+    env = situation(g, STRAIGHT_S, g.lane_centre_d(0), 107 * KMH)
+    assert CruiseDriver().accelerations(env)[0] > 0.5
+    assert CruiseDriver(accel_exponent=4.0).accelerations(env)[0] < 0.2
+
+
+@pytest.mark.parametrize("lane", [0, 1])
 def test_a_move_out_needs_less_room_than_a_move_back(g: Any, lane: int) -> None:
     # a car 27 m behind (bumper to bumper) in the target lane at the ego's 90 km/h: room
     # enough to pull out (8 m + 0.6 s = 23 m), not to merge back (10 m + 0.8 s = 30 m)

@@ -15,8 +15,8 @@ V1 = ROOT / "agents" / "highway-a3c-v1.pt"  # shipped until session 14
 
 
 def test_shipped_policies_load_and_act_deterministically() -> None:
-    actor, ckpt = load_policy(SHIPPED)  # the generalist: distilled, lane frame, lane block
-    assert ckpt.action_frame == "lane" and ckpt.agent.lane_neighbours
+    actor, ckpt = load_policy(SHIPPED)  # the generalist: distilled, lane-choice, lane block
+    assert ckpt.action_frame == "lane-choice" and ckpt.agent.lane_neighbours
     assert (ckpt.obs_size, ckpt.action_size) == (ckpt.agent.observation.size, 2)
     assert ckpt.payload["distilled"]["config"]["teacher"] == "cruise"
     old, v1 = load_policy(V1)

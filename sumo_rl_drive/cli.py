@@ -24,7 +24,7 @@ from sumo_rl_drive.cli_parser import (
     RESULT_SCENARIOS,
     Handler,
 )
-from sumo_rl_drive.errors import ConfigError, SumoRlDriveError
+from sumo_rl_drive.errors import ConfigError, SumoRlDriveError, enable_crash_traces
 
 if TYPE_CHECKING:
     from sumo_rl_drive.sim.network import DrivingSide
@@ -298,6 +298,7 @@ def build_parser() -> argparse.ArgumentParser:
 
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of the console script."""
+    enable_crash_traces()
     args = build_parser().parse_args(argv)
     func: Callable[[argparse.Namespace], int] = args.func
     try:

@@ -2,6 +2,19 @@
 
 from __future__ import annotations
 
+import faulthandler
+import io
+import sys
+
+
+def enable_crash_traces() -> None:
+    """Have a fatal signal (a segfault inside libsumo) print this process's Python stack on
+    stderr before it dies; a no-op where stderr has no file descriptor (a test's capture)."""
+    try:
+        faulthandler.enable(sys.stderr)
+    except (AttributeError, ValueError, io.UnsupportedOperation):
+        pass
+
 
 class SumoRlDriveError(Exception):
     """Base class of every error that the CLI reports as a one-line message."""

@@ -31,7 +31,7 @@ from sumo_rl_drive.a3c.networks import Actor, Critic, build_models
 from sumo_rl_drive.a3c.returns import bootstrap_value
 from sumo_rl_drive.a3c.shared_models import SharedModels
 from sumo_rl_drive.a3c.update import a3c_update, set_learner_numerics, sync_local
-from sumo_rl_drive.errors import TrainingError
+from sumo_rl_drive.errors import TrainingError, enable_crash_traces
 from sumo_rl_drive.provenance import source_digest
 
 EnvFactory = Callable[[int], gymnasium.Env]
@@ -239,6 +239,7 @@ class RolloutLoop:
     (a context manager: the env is closed on exit)."""
 
     def __init__(self, spec: WorkerSpec, link: LearnerLink) -> None:
+        enable_crash_traces()  # a worker killed by a signal names the Python line
         if spec.source_digest and (mine := source_digest()) != spec.source_digest:
             raise SourceChangedError(
                 f"the sumo_rl_drive source changed since the trainer started (digest "

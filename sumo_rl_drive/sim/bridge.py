@@ -5,6 +5,12 @@ parallel simulations are separate processes. The bridge imports libsumo only whe
 starts, resets episodes without restarting SUMO (new vehicles, same simulation), writes
 the ego's pose with ``moveToXY`` every step, and reads the ego's surroundings through one
 context subscription.
+
+The pose it writes keeps the ego's front bumper off the ring's junctions
+(:func:`clear_of_junctions`): SUMO 1.28's ``moveToXY`` maps a point just beyond the end of
+a junction's short internal lanes onto the internal edge but on no lane, and the next
+``simulationStep`` segfaults. Should the ego still end up on no lane, the next
+:meth:`SumoBridge.step` raises :class:`SimulationError` instead of stepping SUMO.
 """
 
 from __future__ import annotations
@@ -38,6 +44,16 @@ from sumo_rl_drive.units import KMH_PER_MS
 
 EGO_ID = "ego"
 CONTEXT_RANGE_M = 200.0
+#: How far, along the road, the ego's front bumper is written clear of a junction's internal
+#: edge [m]. On the rings' junctions (internal lanes 0.27-0.30 m long, where a straight meets
+#: a curve) SUMO 1.28's ``moveToXY`` (keepRoute 2) maps a front bumper 0.1-0.22 m from the
+#: node, on the curve's side, onto the internal edge but on no lane (``getLaneID`` "",
+#: position INVALID_DOUBLE); the next ``simulationStep`` then segfaults whenever another
+#: vehicle is in the simulation. 0.5 m clears that band with room for heading and lateral
+#: offsets; the written bumper moves by at most 0.5 m plus half the junction's length.
+JUNCTION_CLEARANCE_M = 0.5
+#: Lateral reach of a junction's keep-out zone on either side of the centreline [m].
+JUNCTION_REACH_M = 10.0
 
 #: The bridge whose simulation runs in this process (libsumo runs one per process).
 _active: weakref.ref[SumoBridge] | None = None
@@ -61,6 +77,49 @@ class Snapshot(NamedTuple):
     cars: dict[str, CarState]  # background cars within the context range of the ego
     sumo_collision: bool  # the ego is in SUMO's collision list of this step
     ego: CarState | None = None  # the ego as SUMO has it (only when SUMO drives it)
+
+
+class JunctionZone(NamedTuple):
+    """Where the ego's front bumper is not written (:func:`clear_of_junctions`)."""
+
+    x: float  # the centre of the junction's internal edge on the centreline [m]
+    y: float  # [m]
+    ux: float  # the road's direction of travel there (unit vector)
+    uy: float
+    half_length: float  # half the zone's length along the road [m]
+
+
+def junction_zones(
+    geometry: RoadGeometry, clearance: float = JUNCTION_CLEARANCE_M
+) -> list[JunctionZone]:
+    """One zone per junction of ``geometry``: the gap between consecutive edges (their
+    internal edge) with ``clearance`` added on both sides."""
+    spans = sorted(geometry.spans, key=lambda sp: sp.s_start)
+    zones = []
+    for k, span in enumerate(spans):
+        a = span.s_end
+        b = spans[(k + 1) % len(spans)].s_start
+        if b < a:  # the junction after the last edge: it ends at the ring's start
+            b += geometry.length
+        x, y, heading = geometry.point_at((a + b) / 2)
+        zones.append(
+            JunctionZone(x, y, math.cos(heading), math.sin(heading), (b - a) / 2 + clearance)
+        )
+    return zones
+
+
+def clear_of_junctions(
+    x: float, y: float, zones: list[JunctionZone], reach: float = JUNCTION_REACH_M
+) -> tuple[float, float]:
+    """``(x, y)``, or, inside a junction's zone, the point moved along the road to the
+    zone's nearer end (a monotonic map: the order of points along the road is kept)."""
+    for cx, cy, ux, uy, half in zones:
+        rx, ry = x - cx, y - cy
+        along = rx * ux + ry * uy
+        if -half < along < half and -reach < rx * uy - ry * ux < reach:
+            shift = (half if along >= 0.0 else -half) - along
+            return x + shift * ux, y + shift * uy
+    return x, y
 
 
 def sumo_angle(heading: float) -> float:
@@ -95,6 +154,8 @@ class SumoBridge:
         self._subscribed = False
         self.sumo_drives_ego = sumo_drives_ego
         self._type_speeds: list[float] = []  # the background types' speeds in SUMO [m/s]
+        self._junctions: list[JunctionZone] = []  # of the running network, set by start()
+        self._ego_lost = ""  # why the ego is on no lane since the last step ("": it is not)
 
     # ------------------------------------------------------------------ lifecycle
     @property
@@ -147,6 +208,8 @@ class SumoBridge:
         c = libsumo.constants
         self._vars = [c.VAR_POSITION, c.VAR_ANGLE, c.VAR_SPEED, c.VAR_LANE_INDEX]
         self._values = itemgetter(*self._vars)  # a result's values, in that order
+        self._junctions = junction_zones(self.geometry)
+        self._ego_lost = ""
 
     def use(self, scenario: Scenario, geometry: RoadGeometry) -> bool:
         """Drive ``scenario`` (on ``geometry``) from the next episode on; whether SUMO
@@ -231,6 +294,7 @@ class SumoBridge:
             self._unsubscribe()  # a subscription on a removed vehicle fails the next step
             for vid in ls.vehicle.getIDList():
                 ls.vehicle.remove(vid)
+            self._ego_lost = ""  # removed before it could step
             ls.simulation.clearPending()
             ls.simulationStep()
             for lane, speed in enumerate(plan.lane_speeds):
@@ -287,6 +351,10 @@ class SumoBridge:
     def step(self, ego_x: float, ego_y: float, ego_heading: float) -> Snapshot:
         """Write the ego's pose (centre [m], heading [rad]), advance SUMO, read the result."""
         ls = self._need()
+        if self._ego_lost:
+            raise SimulationError(
+                f"SUMO lost the ego off every lane ({self._ego_lost}): reset() before stepping on"
+            )
         try:
             if not self.sumo_drives_ego:
                 self._move_ego(ego_x, ego_y, ego_heading)
@@ -296,6 +364,11 @@ class SumoBridge:
             now = ls.simulation.getTime()
         except ls.TraCIException as e:
             raise SimulationError(f"SUMO failed during a step: {e}") from None
+        if EGO_ID not in raw and not self.sumo_drives_ego:
+            # on no lane (the ego is in its own context otherwise): far off the road (the
+            # env's episode ends there) or on a junction, where the next step would segfault
+            fx, fy = front_of(ego_x, ego_y, ego_heading, self.ego_length)
+            self._ego_lost = f"t={now:g} s, its front bumper written near x={fx:.2f}, y={fy:.2f} m"
         # CarState(...) and Snapshot(...) without their __new__ call
         new, radians = tuple.__new__, math.radians
         values = self._values
@@ -347,7 +420,7 @@ class SumoBridge:
             self._subscribed = False
 
     def _move_ego(self, x: float, y: float, heading: float) -> None:
-        fx, fy = front_of(x, y, heading, self.ego_length)
+        fx, fy = clear_of_junctions(*front_of(x, y, heading, self.ego_length), self._junctions)
         self._sumo.vehicle.moveToXY(EGO_ID, "", -1, fx, fy, sumo_angle(heading), 2)
 
     def all_cars(self) -> dict[str, CarState]:

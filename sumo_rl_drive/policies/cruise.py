@@ -38,11 +38,14 @@ It is the ``cruise`` policy of ``evaluate`` and ``results run``, and the teacher
     both ways, v12's 100 km/h traveling lane (1 km/h over it) had the session-15 student
     change lanes 27 times an episode. With [5] (3 episodes, seeds 1000-1002, against
     both off): v14 1647 against 1615, v09 1778 against 1754, v12 1875 against 1861, v10
-    1855 against 1847, highway-dense, v03, v11 within 4.
+    1855 against 1847, highway-dense, v03, v11 within 4. On the grid and the shipped four
+    (10 episodes each, seeds 1000): clean, 17 rows; v05-dense-slow 340 against keep-lane's
+    351 (352 before).
 [5] IDM's usual δ = 4 is flat at the desired speed: an action 0.05 low (the session-15
     student's bias on a free road) settles 2.7 km/h under it; at δ = 16, 0.6 km/h
-    (v06-sparse-fast, 2 episodes: 1990 and 1998 against 1998 unbiased). It also follows
-    closer: at 100 km/h behind a 100 km/h car, 49 m instead of 78 (1.5 s is IDM's T).
+    (v06-sparse-fast, 2 episodes, with that bias: 1990 at δ = 4, 1998 at 16; 1998-1999
+    without). Its equilibrium gap is shorter too: at 100 km/h behind a 100 km/h car
+    49 m instead of 78 (1.5 s is IDM's T).
 """
 
 from __future__ import annotations

@@ -220,9 +220,9 @@ class HighwayCruiseEnv(gym.Env[np.ndarray, np.ndarray]):
             a_x, a_y = self._adopt_sumo_ego(snap)
         else:
             u_y = -1.0 if u_y < -1.0 else (1.0 if u_y > 1.0 else u_y)
-            a_y = self._lateral_accel(u_y)
-            if self.action_frame == "lane-choice":
+            if self.action_frame == "lane-choice":  # the step picks the lane, then steers
                 self._lane_choice = self._chosen_lane(u_y)
+            a_y = self._lateral_accel(u_y)
             state = self.ego.step(a_x, a_y, self.dt)
             snap = self.bridge.step(state.x, state.y, state.yaw)
         self._steps += 1

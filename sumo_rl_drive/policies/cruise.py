@@ -1,8 +1,8 @@
 """A hand-written highway driver that overtakes: the ``cruise`` baseline and teacher.
 
-:class:`LaneKeepingDriver` (lane centre PD + IDM at 110 km/h, δ = 16 [5]) plus two rules, both read
-from what the policy observes (the ten nearest cars, the road ahead), never tuned to one
-scenario's geometry or traffic:
+:class:`LaneKeepingDriver` (lane centre PD + IDM at 110 km/h, δ = 16 [5], a gap of at least
+30 m [6]) plus two rules, both read from what the policy observes (the ten nearest cars,
+the road ahead), never tuned to one scenario's geometry or traffic:
 
 - **Curve speed.** No faster than ``√(curve_accel / |κ|)`` on any curve within reach,
   braking toward it at ``curve_decel`` at most (the road's curvature table ahead).
@@ -46,6 +46,12 @@ It is the ``cruise`` policy of ``evaluate`` and ``results run``, and the teacher
     (v06-sparse-fast, 2 episodes, with that bias: 1990 at δ = 4, 1998 at 16; 1998-1999
     without). Its equilibrium gap is shorter too: at 100 km/h behind a 100 km/h car
     49 m instead of 78 (1.5 s is IDM's T).
+[6] highway-paper's risk term sees a car within ~40 m (exp(-x²/400)): behind a 60 km/h
+    leader IDM's 2 m + 1.5 s keeps 27 m, and the risk term stays near 0.6. A 30 m floor on
+    the desired gap (above ~70 km/h IDM's own gap is longer): 3 episodes, seeds 1000-1002,
+    against none: v05-dense-slow 554 against 340, v08 1818 / 1825, v14 1634 / 1647, v01
+    1911 / 1913; 40 m: v05 579, highway-dense 1709 / 1634, v03 1536 / 1499, v11 1299 /
+    1300, but v08 1798, v14 1620, v01 1898.
 """
 
 from __future__ import annotations
@@ -85,6 +91,7 @@ class CruiseDriver:
         dt_ahead: float = 0.1,  # the curvature is read this far ahead (steering lag) [s]
         abort_share: float = 0.5,  # a move goes on while gaps are this share of the need
         accel_exponent: float = 16.0,  # IDM δ: stiff at the desired speed [5]
+        follow_gap_m: float = 30.0,  # IDM's desired gap is at least this [m] [6]
     ) -> None:
         self.dt_ahead, self.abort_share = dt_ahead, abort_share
         self.v0 = desired_speed_kmh * MS_PER_KMH
@@ -95,7 +102,10 @@ class CruiseDriver:
         # (bumper gap [m], rear time gap [s]) needed to move into lane 0 and lane 1
         self.gaps = ((min_gap_m, rear_headway_s), (pass_gap_m, pass_headway_s))
         self.keep = tuple(
-            LaneKeepingDriver(k, desired_speed_kmh, accel_exponent=accel_exponent) for k in (0, 1)
+            LaneKeepingDriver(
+                k, desired_speed_kmh, accel_exponent=accel_exponent, follow_gap_m=follow_gap_m
+            )
+            for k in (0, 1)
         )
         self.target: int | None = None  # the lane it drives toward
         self.lane_changes = 0

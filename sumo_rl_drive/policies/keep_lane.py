@@ -35,6 +35,7 @@ class LaneKeepingDriver:
         max_accel: float = 1.5,  # IDM a [m/s²]
         comfort_decel: float = 2.0,  # IDM b [m/s²]
         accel_exponent: float = 4.0,  # IDM δ: how sharply the free-road pull ends at v0
+        follow_gap_m: float = 0.0,  # IDM's desired gap s* is at least this [m]
         kp: float = 0.6,  # lateral offset gain [1/s²]
         kd: float = 1.6,  # lateral speed gain [1/s]
     ) -> None:
@@ -42,6 +43,7 @@ class LaneKeepingDriver:
         self.v0 = desired_speed_kmh * MS_PER_KMH
         self.T, self.s0, self.a, self.b = headway_s, min_gap_m, max_accel, comfort_decel
         self.delta = accel_exponent
+        self.follow_gap = follow_gap_m
         self.kp, self.kd = kp, kd
 
     def accelerations(self, env: HighwayCruiseEnv) -> tuple[float, float]:
@@ -62,6 +64,7 @@ class LaneKeepingDriver:
                     s_star = self.s0 + max(
                         0.0, v * self.T + v * dv / (2 * math.sqrt(self.a * self.b))
                     )
+                    s_star = max(s_star, self.follow_gap)
                     a_x -= self.a * (s_star / gap) ** 2
                     break
         return a_x, a_y

@@ -180,3 +180,12 @@ def test_it_drives_a_tight_ring_and_overtakes_without_incident(tmp_path: Path) -
     assert (table["sim_time_s"] >= 59.9).all()
     assert table["overtakes"].sum() >= 1
     assert table["mean_speed_kmh"].min() > 80.0  # not stuck behind the 60 km/h cars
+
+
+def test_behind_a_slow_leader_it_keeps_the_gap_the_risk_term_wants(g: Any) -> None:
+    # 60 km/h behind a 60 km/h car 29 m ahead (bumper to bumper): IDM's 2 m + 1.5 s = 27 m
+    # would close in to 32 m centre to centre; the 30 m floor holds back at 35 m, where the
+    # car adds 0.047 to highway-paper's risk sum instead of 0.077
+    env = situation(g, STRAIGHT_S, g.lane_centre_d(0), 60 * KMH, (34.0, 0, 60 * KMH))
+    assert CruiseDriver().accelerations(env)[0] < 0.0
+    assert CruiseDriver(follow_gap_m=0.0).accelerations(env)[0] > 0.0

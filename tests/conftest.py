@@ -42,3 +42,16 @@ def _sumo_temp_files_in_tmp_path(request: pytest.FixtureRequest) -> None:
     if request.node.get_closest_marker("sumo") is not None:
         tmp_path = request.getfixturevalue("tmp_path")
         request.getfixturevalue("monkeypatch").setattr(tempfile, "tempdir", str(tmp_path))
+
+
+@pytest.fixture(autouse=True)
+def _torch_numerics_restored() -> Any:
+    """Tests that run a worker loop or a parameter server in-process call
+    ``set_learner_numerics`` (one thread, denormals flushed: process-wide); undo it after
+    each test, so that later tests (hypothesis draws subnormal floats) see the defaults."""
+    import torch
+
+    threads = torch.get_num_threads()
+    yield
+    torch.set_flush_denormal(False)
+    torch.set_num_threads(threads)

@@ -1,5 +1,5 @@
 # The generalist's agent: agents/a3c-highway-lane-block.yaml in the lane-choice action
-# frame: the lateral action picks a lane (> +0.25 passing, < -0.25 traveling, between: the
+# frame: the lateral action picks a lane (> +band passing, < -band traveling, between: the
 # lane picked last) and the env's lane controller holds its centre, so a copy of the
 # cruise rule loses nothing to small lateral errors (the shipped session-15 student, its
 # weights unchanged, on v06-sparse-fast: 1990 against 1935 in the lane frame, where
@@ -20,6 +20,10 @@ checkpoint_every: 20000
 report_every: 5000
 training_reward: highway-edge-margin
 action_frame: lane-choice
+# a lane change needs a lateral action past ±0.4, not ±0.25 (the rule's lane-centre labels
+# are ±0.67): session 16's student, its weights unchanged, in this band on the grid (seeds
+# 1000): clean, 17 rows instead of 16, v06 1977 -> 1983, v12 1864 -> 1877, none 3 lower
+lane_choice_band: 0.4
 # the lane block: per lane (traveling, passing) the nearest car ahead and behind, the car
 # slots sorted by lane (sumo_rl_drive/env/observation.py); offline, on 45k states of the
 # cruise teacher, it cut the fit's wrong-lane share on held-out episodes from 9.6 % to 6.7 %

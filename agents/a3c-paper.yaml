@@ -18,6 +18,7 @@ training_reward: null      # train on the scenario's reward (highway-paper)
 training_guard_penalty: null  # chosen here: no cut-in guard while training
 obs_normalization: false   # chosen here: the env's fixed observation scaling only
 action_frame: vehicle      # the paper's: a_y is the lateral acceleration in the car's frame
+lane_choice_band: 0.25     # lane-choice frame only: an a_y within ±this keeps the lane picked last
 ray_angles_deg: null       # the paper's 10 edge rays, -90...+90 deg by 20 (a list: others)
 curvature_preview_m: null  # no map: the road's curvature ahead is not observed (a list of window edges [m]: sumo_rl_drive/env/preview.py)
 lane_neighbours: false     # the ten car slots only, ordered by distance (true: also per lane the nearest car ahead and behind)

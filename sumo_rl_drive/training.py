@@ -17,7 +17,12 @@ from sumo_rl_drive.a3c.backend import BackendName
 from sumo_rl_drive.a3c.periodic_eval import PeriodicEvaluation
 from sumo_rl_drive.builtin import resolve_agent, resolve_scenario
 from sumo_rl_drive.env.highway import HighwayCruiseEnv
-from sumo_rl_drive.env.settings import PAPER_OBSERVATION, ActionFrame, ObservationSettings
+from sumo_rl_drive.env.settings import (
+    LANE_CHOICE_BAND,
+    PAPER_OBSERVATION,
+    ActionFrame,
+    ObservationSettings,
+)
 from sumo_rl_drive.errors import ConfigError
 from sumo_rl_drive.evaluation.in_training import DEFAULT_EVAL_SEED, HighwayEvaluator
 from sumo_rl_drive.reward import load_reward
@@ -38,6 +43,7 @@ class HighwayEnvFactory:
     scenario: Scenario | ScenarioSet
     reward: str | dict[str, Any] | None = None  # overrides the scenario's reward if set
     action_frame: ActionFrame = "vehicle"  # see sumo_rl_drive.env.settings
+    lane_choice_band: float = LANE_CHOICE_BAND  # the agent file's
     observation: ObservationSettings = PAPER_OBSERVATION  # the agent file's
     guard_penalty: float | None = None  # train behind the cut-in guard if set (AgentConfig)
 
@@ -46,7 +52,12 @@ class HighwayEnvFactory:
         sc = self.scenario
         if self.reward is not None:
             sc = sc.with_reward(self.reward)
-        env = HighwayCruiseEnv(sc, action_frame=self.action_frame, observation=self.observation)
+        env = HighwayCruiseEnv(
+            sc,
+            action_frame=self.action_frame,
+            observation=self.observation,
+            lane_choice_band=self.lane_choice_band,
+        )
         if self.guard_penalty is None:
             return env
         from sumo_rl_drive.policies.guard import GuardedTraining
@@ -70,6 +81,7 @@ class EvalOptions:
         training: Scenario | ScenarioSet,
         frame: ActionFrame,
         observation: ObservationSettings = PAPER_OBSERVATION,
+        lane_choice_band: float = LANE_CHOICE_BAND,
     ) -> PeriodicEvaluation | None:
         """The trainer's evaluation settings, the scenario files loaded (ConfigError)."""
         if self.every < 0:
@@ -85,7 +97,9 @@ class EvalOptions:
         if len(set(names)) < len(names):
             twice = sorted({n for n in names if names.count(n) > 1})
             raise ConfigError(f"--eval-scenario: scenario names given twice: {twice}")
-        evaluator = HighwayEvaluator(scenarios, self.episodes, self.seed, frame, observation)
+        evaluator = HighwayEvaluator(
+            scenarios, self.episodes, self.seed, frame, observation, lane_choice_band
+        )
         return PeriodicEvaluation(evaluator, self.every)
 
 
@@ -137,7 +151,9 @@ def run_training(
     scenario, agent = resolve_scenario(scenario), resolve_agent(agent)
     sc = load_scenario_or_set(scenario)
     agent_cfg = load_agent(agent)
-    periodic = evaluation.periodic(sc, agent_cfg.action_frame, agent_cfg.observation)
+    periodic = evaluation.periodic(
+        sc, agent_cfg.action_frame, agent_cfg.observation, agent_cfg.lane_choice_band
+    )
     run_folder.check_run_folder(out, resume, "--out")  # creates nothing
     if backend == "ray":  # a missing extra or a bad address: before anything is written
         from sumo_rl_drive.a3c.ray_backend import connect
@@ -161,6 +177,7 @@ def run_training(
                 sc,
                 reward=agent_cfg.training_reward,
                 action_frame=agent_cfg.action_frame,
+                lane_choice_band=agent_cfg.lane_choice_band,
                 observation=agent_cfg.observation,
                 guard_penalty=agent_cfg.training_guard_penalty,
             ),

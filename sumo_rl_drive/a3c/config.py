@@ -21,7 +21,7 @@ from sumo_rl_drive.config_files import (
 )
 from sumo_rl_drive.env.observation import ray_fan
 from sumo_rl_drive.env.preview import preview_edges
-from sumo_rl_drive.env.settings import ActionFrame, ObservationSettings
+from sumo_rl_drive.env.settings import LANE_CHOICE_BAND, ActionFrame, ObservationSettings
 from sumo_rl_drive.errors import ConfigError
 
 MAX_HIDDEN_UNITS = 4096  # per layer: 4096 x 4096 float32 weights are 64 MiB a copy
@@ -127,8 +127,18 @@ class AgentConfig(BaseModel):
         "'vehicle' (the paper's, a_y = 0 drives straight on), 'road' (a_y = 0 follows the "
         "road's curve), 'lane' (a_y is the track position the env's lane controller "
         "steers to) or 'lane-choice' (a_y picks a lane whose centre the controller holds: "
-        "> +0.25 passing, < -0.25 traveling, between: the lane picked last). Part of the "
-        "policy: evaluation builds the env with the checkpoint's frame.",
+        "> +lane_choice_band passing, < -lane_choice_band traveling, between: the lane "
+        "picked last). Part of the policy: evaluation builds the env with the checkpoint's "
+        "frame.",
+    )
+    lane_choice_band: float = Field(
+        default=LANE_CHOICE_BAND,
+        ge=0.0,
+        lt=1.0,
+        description="'lane-choice' only: a lateral action within ±this keeps the lane "
+        "picked last (the rule teachers' lane-centre actions are ±0.67; a wider band asks "
+        "a bigger error of a copy before it changes lanes by mistake). Part of the policy, "
+        "as action_frame.",
     )
     ray_angles_deg: tuple[float, ...] | None = Field(
         default=None,

@@ -92,6 +92,7 @@ class HighwayCruiseEnv(gym.Env[np.ndarray, np.ndarray]):
         ego_driver: EgoDriver = "policy",
         action_frame: ActionFrame = "vehicle",
         observation: ObservationSettings = PAPER_OBSERVATION,
+        lane_choice_band: float = LANE_CHOICE_BAND,
     ):
         """``ego_driver="sumo"`` lets SUMO's own models drive the ego (the ``sumo``
         baseline): actions are ignored and the step is scored with SUMO's motion.
@@ -99,7 +100,8 @@ class HighwayCruiseEnv(gym.Env[np.ndarray, np.ndarray]):
         ``action_frame``: what the lateral action means (:mod:`sumo_rl_drive.env.settings`;
         ``"road"`` is a curvature feed-forward, as lateral controllers of real cars have;
         ``"lane"`` a track position held by the env's lane controller, ``"lane-choice"``
-        a lane whose centre it holds).
+        a lane whose centre it holds: beyond ±``lane_choice_band`` a lateral action picks
+        the passing or the traveling lane, within it keeps the lane picked last).
         ``info["accel_y"]`` and the reward see the total.
 
         ``observation``: the observation's optional parts
@@ -148,6 +150,9 @@ class HighwayCruiseEnv(gym.Env[np.ndarray, np.ndarray]):
         if action_frame not in ACTION_FRAMES:
             raise ValueError(f"action_frame {action_frame!r}: allowed {ACTION_FRAMES}")
         self.action_frame = action_frame
+        if not 0.0 <= lane_choice_band < 1.0:
+            raise ValueError(f"lane_choice_band {lane_choice_band}: must be in [0, 1)")
+        self.lane_choice_band = lane_choice_band
         self._proj: Projection | None = None  # the ego's projection at the last observation
         self._lane_choice = 0  # the lane frame "lane-choice" steers to: 0 traveling, 1 passing
         self._use_road(self.scenario)
@@ -410,9 +415,9 @@ class HighwayCruiseEnv(gym.Env[np.ndarray, np.ndarray]):
 
     def _chosen_lane(self, u_y: float) -> int:
         """The lane ``lane-choice``'s lateral action ``u_y`` picks (0 traveling, 1 passing)."""
-        if u_y > LANE_CHOICE_BAND:
+        if u_y > self.lane_choice_band:
             return 1
-        return 0 if u_y < -LANE_CHOICE_BAND else self._lane_choice
+        return 0 if u_y < -self.lane_choice_band else self._lane_choice
 
     def lateral_accel_of(self, action: np.ndarray) -> float:
         """The lateral acceleration [m/s², ego frame, + to the left] that ``step(action)``

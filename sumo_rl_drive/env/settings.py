@@ -10,11 +10,12 @@ side on the road): the env's lane controller (the road's ``v²·κ`` at the ego 
 PD on the offset and its rate, the ``keep-lane`` rule's gains, within the ``a_y`` action
 scale) turns it into the lateral acceleration, so ``a_y`` held still holds a line and an
 error in it is an offset, not a drift. ``"lane-choice"``: ``a_y`` picks a lane and the
-lane controller steers to its centre: above ``+LANE_CHOICE_BAND`` the passing lane, below
-``-LANE_CHOICE_BAND`` the traveling lane, in between the lane picked last (at reset the
-one the ego starts in). A policy's small lateral errors then cost nothing, and one torn
-between the lanes keeps the one it is in instead of driving on the lane line. Agent files
-set it (``AgentConfig.action_frame``), checkpoints carry it, and
+lane controller steers to its centre: above ``+band`` the passing lane, below ``-band`` the
+traveling lane, in between the lane picked last (at reset the one the ego starts in; the
+band is the env's ``lane_choice_band``, default ``LANE_CHOICE_BAND``). A policy's small
+lateral errors then cost nothing, and one torn between the lanes keeps the one it is in
+instead of driving on the lane line. Agent files set both (``AgentConfig.action_frame``,
+``AgentConfig.lane_choice_band``), checkpoints carry them, and
 :func:`sumo_rl_drive.policies.trained.policy_env` builds the env in a checkpoint's frame.
 
 :class:`ObservationSettings` says what the observation holds besides the paper's 54
@@ -36,7 +37,8 @@ ACTION_FRAMES: tuple[str, ...] = get_args(ActionFrame)
 LANE_FRAMES: tuple[str, ...] = ("lane", "lane-choice")
 """The frames whose lateral action the env's lane controller turns into ``a_y``."""
 LANE_CHOICE_BAND = 0.25
-"""``lane-choice``: a lateral action within ±this keeps the lane picked last."""
+"""``lane-choice``: a lateral action within ±this keeps the lane picked last (the default
+of ``AgentConfig.lane_choice_band``; the rule drivers' lane-centre actions are ±0.67)."""
 
 EgoDriver = Literal["policy", "sumo"]
 """Who drives the ego: the policy's actions, or SUMO's own models (the ``sumo`` baseline)."""

@@ -180,6 +180,7 @@ def _evaluate(
                 "guard_override_steps": cut_in_guard.overrides if cut_in_guard else None,
                 "checkpoint": str(recorded) if recorded else None,
                 "action_frame": env.action_frame,
+                "lane_choice_band": env.lane_choice_band,
                 **env.observation_settings.record(),
                 "scenario": str(Path(scenario_file).resolve()),
                 "network": str(sc.network_path),

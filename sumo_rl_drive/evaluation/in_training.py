@@ -19,7 +19,12 @@ from sumo_rl_drive.a3c.config import AgentConfig
 from sumo_rl_drive.a3c.networks import build_models
 from sumo_rl_drive.a3c.periodic_eval import EvalResult
 from sumo_rl_drive.env.highway import HighwayCruiseEnv
-from sumo_rl_drive.env.settings import PAPER_OBSERVATION, ActionFrame, ObservationSettings
+from sumo_rl_drive.env.settings import (
+    LANE_CHOICE_BAND,
+    PAPER_OBSERVATION,
+    ActionFrame,
+    ObservationSettings,
+)
 from sumo_rl_drive.scenario import Scenario
 
 DEFAULT_EVAL_SEED = 1_000_000  # far from the evaluation table's 1000-1009 and distil's 3000+
@@ -34,6 +39,7 @@ class HighwayEvaluator:
     seed: int
     action_frame: ActionFrame
     observation: ObservationSettings = PAPER_OBSERVATION  # the policy's (AgentConfig)
+    lane_choice_band: float = LANE_CHOICE_BAND  # the policy's (AgentConfig)
 
     def __call__(
         self, actor_state: dict[str, torch.Tensor], agent: AgentConfig, obs_size: int, act: int
@@ -45,7 +51,7 @@ class HighwayEvaluator:
         return [self._scenario(policy, sc) for sc in self.scenarios]
 
     def _scenario(self, policy: PolicyActor, scenario: Scenario) -> EvalResult:
-        env = _env(scenario, self.action_frame, self.observation)
+        env = _env(scenario, self.action_frame, self.observation, self.lane_choice_band)
         returns, speeds, sim_time, ends = [], [], 0.0, {"collision": 0, "offroad": 0}
         for k in range(self.episodes):
             obs, _ = env.reset(seed=self.seed + k)
@@ -76,15 +82,17 @@ _cached: dict[str, Any] = {}  # this process's env: {"key": ..., "env": ...}
 
 
 def _env(
-    scenario: Scenario, frame: ActionFrame, observation: ObservationSettings
+    scenario: Scenario, frame: ActionFrame, observation: ObservationSettings, band: float
 ) -> HighwayCruiseEnv:
     """The process's env for ``scenario`` (libsumo runs one simulation per process, so a
     different scenario closes the previous env first)."""
-    key = (scenario.model_dump_json(), str(scenario.network_path), frame, observation)
+    key = (scenario.model_dump_json(), str(scenario.network_path), frame, observation, band)
     if _cached.get("key") != key:
         if "env" in _cached:
             _cached.pop("env").close()
-        fresh = HighwayCruiseEnv(scenario, action_frame=frame, observation=observation)
+        fresh = HighwayCruiseEnv(
+            scenario, action_frame=frame, observation=observation, lane_choice_band=band
+        )
         _cached["env"], _cached["key"] = fresh, key
     env: HighwayCruiseEnv = _cached["env"]
     return env

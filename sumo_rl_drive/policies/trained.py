@@ -15,7 +15,7 @@ def policy_env(
     ckpt: Checkpoint, scenario: str | Path | Scenario, ego_driver: EgoDriver = "policy"
 ) -> HighwayCruiseEnv:
     """The highway env on ``scenario`` with the env settings ``ckpt`` was trained in (its
-    action frame and observation).
+    action frame, lane-choice band and observation).
 
     Raises:
         CheckpointError: the checkpoint's networks do not fit this env's spaces.
@@ -25,6 +25,7 @@ def policy_env(
         ego_driver=ego_driver,
         action_frame=ckpt.action_frame,
         observation=ckpt.agent.observation,
+        lane_choice_band=ckpt.agent.lane_choice_band,
     )
     obs_shape, action_shape = env.observation_space.shape, env.action_space.shape
     if (obs_shape, action_shape) != ((ckpt.obs_size,), (ckpt.action_size,)):

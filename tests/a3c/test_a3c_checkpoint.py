@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import pytest
@@ -165,6 +166,24 @@ def test_evaluation_acts_in_the_checkpoints_action_frame(tmp_path: Path, frame: 
     assert env.action_frame == frame
     env.close()
     assert act(np.zeros(OBS_SIZE, np.float32), None).shape == (2,)  # type: ignore[arg-type]
+
+
+def test_evaluation_drives_in_the_checkpoints_lane_choice_band(tmp_path: Path) -> None:
+    from sumo_rl_drive.env.observation import OBS_SIZE
+    from sumo_rl_drive.env.settings import LANE_CHOICE_BAND
+    from sumo_rl_drive.policies.trained import policy_env
+
+    for band in (None, 0.4):  # None: an agent file from before the field
+        update: dict[str, Any] = {"action_frame": "lane-choice"}
+        if band is not None:
+            update["lane_choice_band"] = band
+        agent = AGENT.model_copy(update=update)
+        path = tmp_path / f"checkpoint-{band}.pt"
+        shared = _shared(0, agent, obs=OBS_SIZE)
+        save_checkpoint(path, shared, agent, OBS_SIZE, 2, PROGRESS, seed=9, worker_launches=())
+        env = policy_env(read_checkpoint(path), ROUTES / "highway.yaml")
+        assert env.lane_choice_band == (LANE_CHOICE_BAND if band is None else band)
+        env.close()
 
 
 def test_a_checkpoint_for_another_observation_size_does_not_build_an_env(tmp_path: Path) -> None:

@@ -62,6 +62,8 @@ def test_config_is_frozen() -> None:
         ("t_max: true\n", "t_max", "expected a number"),
         ("learning_rate: 0.1\n", "learning_rate", "allowed: hidden_sizes"),
         ("action_frame: world\n", "action_frame", "'vehicle', 'road', 'lane' or 'lane-choice'"),
+        ("lane_choice_band: 1.0\n", "lane_choice_band", "less than 1"),
+        ("lane_choice_band: -0.1\n", "lane_choice_band", "greater than or equal to 0"),
         ("training_guard_penalty: -1\n", "training_guard_penalty", "greater than or equal to 0"),
         ("ray_angles_deg: [-90, 0, 90]\n", "ray_angles_deg", "must list 10 angles (got 3)"),
         (

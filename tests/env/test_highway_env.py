@@ -396,6 +396,24 @@ def test_lane_choice_frame_picks_a_lane_and_keeps_it_within_the_band(make, net):
     assert env.lane_action(0.3 * g.lane_centre_d(1)) > LANE_CHOICE_BAND  # nearer to lane 1
 
 
+def test_lane_choice_band_is_an_env_setting(make):
+    """A lateral action of -0.3, past the default band, moves the ego from the passing
+    lane over to the traveling lane; within a band of 0.4 it keeps the passing lane."""
+
+    def offset_after(**kwargs: Any) -> float:
+        env = make(fixed_start(lane="passing", position_m=60.0), **kwargs).unwrapped
+        env.reset(seed=1)
+        for _ in range(100):
+            _, _, term, _, info = env.step(np.array([0.0, -0.3], np.float32))
+            assert not term
+        return float(info["lane_offset"] * env.geometry.half_width)
+
+    assert offset_after(action_frame="lane-choice") < -1.5
+    assert offset_after(action_frame="lane-choice", lane_choice_band=0.4) > 1.5
+    with pytest.raises(ValueError, match=r"lane_choice_band 1.0: must be in \[0, 1\)"):
+        make(action_frame="lane-choice", lane_choice_band=1.0)
+
+
 def test_lane_choice_frame_starts_each_episode_in_the_ego_s_lane(make):
     """The lane picked last does not carry over into the next episode: a run that ends in
     the traveling lane, then an episode started in the passing lane with a_y = 0, stays

@@ -20,10 +20,12 @@ checkpoint_every: 20000
 report_every: 5000
 training_reward: highway-edge-margin
 action_frame: lane-choice
-# a lane change needs a lateral action past ±0.4, not ±0.25 (the rule's lane-centre labels
-# are ±0.67): session 16's student, its weights unchanged, in this band on the grid (seeds
-# 1000): clean, 17 rows instead of 16, v06 1977 -> 1983, v12 1864 -> 1877, none 3 lower
-lane_choice_band: 0.4
+# the default band (the rule's lane-centre labels are ±0.67). 0.4 was tried (session 17):
+# session 16's student, its weights unchanged, on the grid (seeds 1000): clean, 17 rows
+# instead of 16, v06 1977 -> 1983, v12 1864 -> 1877, none 3 lower; but two students
+# distilled in it (the recipe's two commands, lateral weight 4 and 1) missed v06 by
+# 16-19, and the first crashed once in v12, where the recipe's in 0.25 missed v06 by 4
+lane_choice_band: 0.25
 # the lane block: per lane (traveling, passing) the nearest car ahead and behind, the car
 # slots sorted by lane (sumo_rl_drive/env/observation.py); offline, on 45k states of the
 # cruise teacher, it cut the fit's wrong-lane share on held-out episodes from 9.6 % to 6.7 %

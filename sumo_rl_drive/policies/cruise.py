@@ -53,7 +53,8 @@ It is the ``cruise`` policy of ``evaluate`` and ``results run``, and the teacher
     1911 / 1913; 40 m: v05 579, highway-dense 1709 / 1634, v03 1536 / 1499, v11 1299 /
     1300, but v08 1798, v14 1620, v01 1898. With 30 m on the grid and the shipped four (10
     episodes each, seeds 1000 and 2000): clean, all 18 rows on both (17 before); v05 556
-    and 554 against 340 and 343, every other cell within 15 of before (v10 1833 / 1847).
+    and 554 against 340 and 343, highway-dense +40 and +37, v10 -14 and -18, every other
+    cell within 8 of before.
 """
 
 from __future__ import annotations

@@ -394,6 +394,16 @@ def build_parser(handlers: Mapping[str, Handler]) -> argparse.ArgumentParser:
         "crash, rare in the data, count more (default: %(default)s)",
     )
     di.add_argument(
+        "--passing-lane-copies",
+        type=int,
+        default=0,
+        metavar="K",
+        help="with --teacher cruise, each state where the rule ignores the passing lane "
+        "(in the traveling lane, behind no leader worth passing) is also fitted K times with "
+        "the passing lane's cars moved or gone, same label: the student's speed stops "
+        "following cars the rule does not look at (default: %(default)s)",
+    )
+    di.add_argument(
         "--loss",
         choices=("mse", "l1", "smooth-l1"),
         default="mse",

@@ -50,7 +50,12 @@ from sumo_rl_drive.a3c.update import one_torch_thread
 from sumo_rl_drive.atomic import atomic_open, atomic_write_text
 from sumo_rl_drive.builtin import resolve_agent, resolve_checkpoint, resolve_scenario
 from sumo_rl_drive.env.highway import HighwayCruiseEnv
-from sumo_rl_drive.env.observation import RAY_RANGE_M, mirror_observation
+from sumo_rl_drive.env.observation import (
+    RAY_RANGE_M,
+    Surroundings,
+    mirror_observation,
+    with_cars,
+)
 from sumo_rl_drive.errors import ConfigError
 from sumo_rl_drive.policies.cruise import CruiseDriver
 from sumo_rl_drive.policies.curve_speed import RACING_LINE_P, CurveSpeedDriver
@@ -59,6 +64,7 @@ from sumo_rl_drive.policies.trained import policy_env
 from sumo_rl_drive.scenario import Scenario
 from sumo_rl_drive.scenario_set import as_set, load_scenario_or_set
 from sumo_rl_drive.seeds import check_seed
+from sumo_rl_drive.sim.cars import CAR_LENGTH_M
 
 LOSSES = ("mse", "l1", "smooth-l1")
 SMOOTH_L1_BETA = 0.05
@@ -133,6 +139,12 @@ class DistilConfig:
     # line sat 0.03-0.1 (action units, quartiles) off the label, 0.1-0.25 m)
     loss: Literal["mse", "l1", "smooth-l1"] = "mse"
     mirror: bool = False  # also fit every sample's mirror image (module docstring; circuits)
+    # the cruise teacher's label is also fitted on this many copies of each state where the
+    # rule's action ignores the passing lane (CruiseDriver.blind_to_passing_lane), the
+    # passing lane's cars in each moved or gone (passing_lane_moved): the student's speed
+    # in the traveling lane should not follow cars the rule does not look at (session 17's
+    # student held 112-113 km/h on v06 while a 150 km/h car passed, where the rule braked)
+    passing_lane_copies: int = 0
 
 
 @dataclass(frozen=True)
@@ -196,6 +208,13 @@ def distil(
         raise ConfigError(f"distil: --brake-weight {cfg.brake_weight} must be >= 0")
     if not (math.isfinite(cfg.alongside_weight) and cfg.alongside_weight >= 0):
         raise ConfigError(f"distil: --alongside-weight {cfg.alongside_weight} must be >= 0")
+    if cfg.passing_lane_copies < 0:
+        raise ConfigError(f"distil: --passing-lane-copies {cfg.passing_lane_copies} must be >= 0")
+    if cfg.passing_lane_copies and cfg.teacher != "cruise":
+        raise ConfigError(
+            "distil: --passing-lane-copies needs --teacher cruise (the rule that knows when "
+            "it ignores the passing lane)"
+        )
     if cfg.loss not in LOSSES:
         raise ConfigError(f"distil: --loss {cfg.loss!r}: allowed {', '.join(LOSSES)}")
     if not (math.isfinite(cfg.lateral_weight) and cfg.lateral_weight > 0):
@@ -294,19 +313,21 @@ def _distil(
     }
     driver = rules[cfg.teacher]() if cfg.teacher in rules else None
 
-    def label(obs: torch.Tensor, env: HighwayCruiseEnv) -> tuple[np.ndarray, Weights]:
-        """The teacher's action for this state and the sample's loss weights."""
+    def label(obs: np.ndarray, env: HighwayCruiseEnv) -> Label:
+        """The teacher's action for this state, the sample's loss weights and the copies
+        of the observation that take the same label."""
         if driver is not None:
             action = driver.act(env)
             braking = max(0.0, -float(action[0]))
             beside = cfg.alongside_weight > 0 and car_in_other_lane(env, ALONGSIDE_M)
-            return action, (1.0 + cfg.brake_weight * braking, 1.0 + cfg.alongside_weight * beside)
+            weights = (1.0 + cfg.brake_weight * braking, 1.0 + cfg.alongside_weight * beside)
+            return action, weights, _copies(obs, env, driver, cfg.passing_lane_copies, rng)
         with torch.no_grad():
-            wanted = teacher(obs)[0].numpy()
+            wanted = teacher(torch.as_tensor(obs, dtype=torch.float32))[0].numpy()
         before = guard.overrides
         action = guard.filter(np.clip(wanted, -1.0, 1.0), env)
         weight = cfg.override_weight if guard.overrides > before else 1.0
-        return action, (weight, weight)
+        return action, (weight, weight), []
 
     rng = np.random.default_rng(cfg.seed)
     fitted = [*student.trunk.parameters(), *student.mean_head.parameters()]
@@ -316,7 +337,7 @@ def _distil(
     lanes = ckpt.agent.lane_neighbours  # the observations hold the lane block
     reports = []
     for r in range(cfg.rounds):
-        first, overrides = len(data.weights), guard.overrides
+        overrides = guard.overrides
         teacher_drives = driver is not None and r == 0
         ends = {"collision": 0, "offroad": 0}
         gaps: list[float] = []
@@ -343,7 +364,7 @@ def _distil(
         for group in opt.param_groups:
             group["lr"] = _round_lr(cfg, r)
         loss = _fit(student, data.obs, data.labels, data.weights, opt, cfg, rng, lanes)
-        steps = len(data.weights) - first
+        steps = len(gaps)  # one per step; the data also hold the copies
         share = (guard.overrides - overrides) / steps
         disagreement = float(np.mean(gaps))
         report = RoundReport(
@@ -378,8 +399,53 @@ def _round_lr(cfg: DistilConfig, r: int) -> float:
 
 Weights = tuple[float, float]
 """A sample's loss weights: its longitudinal and its lateral error's."""
-Labeller = Callable[[torch.Tensor, HighwayCruiseEnv], tuple[np.ndarray, Weights]]
-"""``label(obs, env) -> (teacher's action, loss weights)`` for the state the env is in."""
+Label = tuple[np.ndarray, Weights, list[np.ndarray]]
+"""A state's label: the teacher's action, the loss weights, more observations it labels."""
+Labeller = Callable[[np.ndarray, HighwayCruiseEnv], Label]
+"""``label(obs, env) -> Label`` for the state the env is in."""
+PASSING_SHIFT_M = 60.0
+"""How far :func:`passing_lane_moved` moves a passing-lane car, at most, either way [m]."""
+
+
+def passing_lane_moved(near: Surroundings, rng: np.random.Generator) -> Surroundings:
+    """``near`` with each car of the passing lane (lane 1) gone at even odds, or else moved
+    along the road by up to :data:`PASSING_SHIFT_M` either way; the traveling lane's kept."""
+    keep, xy = [], near.xy.copy()
+    for i, lane in enumerate(near.lanes):
+        if lane != 1:
+            keep.append(i)
+        elif rng.random() < 0.5:
+            keep.append(i)
+            xy[i, 0] += rng.uniform(-PASSING_SHIFT_M, PASSING_SHIFT_M)
+    return Surroundings(
+        tuple(near.ids[i] for i in keep),
+        xy[keep].reshape(-1, 2),
+        near.rel_speed[keep],
+        tuple(near.lanes[i] for i in keep),
+        near.leader_gap_m,
+    )
+
+
+def _copies(
+    obs: np.ndarray,
+    env: HighwayCruiseEnv,
+    driver: CruiseDriver | CurveSpeedDriver,
+    count: int,
+    rng: np.random.Generator,
+) -> list[np.ndarray]:
+    """``count`` observations of this state with the passing lane's cars moved or gone,
+    where the rule's last action ignored them (none elsewhere)."""
+    near = env.surroundings
+    blind = isinstance(driver, CruiseDriver) and driver.blind_to_passing_lane
+    if not count or near is None or not blind:
+        return []
+    half = (env.params.length + CAR_LENGTH_M) / 2
+    lane_block = env.observation_settings.lane_neighbours
+    lefthand = env.geometry.lefthand
+    return [
+        with_cars(obs, passing_lane_moved(near, rng), lefthand, lane_block, half)
+        for _ in range(count)
+    ]
 
 
 @dataclass
@@ -409,10 +475,11 @@ def _drive(
         x = torch.as_tensor(obs, dtype=torch.float32)
         with torch.no_grad():
             own = student(x)[0].numpy()
-        wanted, weight = label(x, env)
-        data.labels.append(wanted)
-        data.obs.append(obs)
-        data.weights.append(weight)
+        wanted, weight, copies = label(obs, env)
+        for sample in (obs, *copies):
+            data.labels.append(wanted)
+            data.obs.append(sample)
+            data.weights.append(weight)
         gaps.append(float(np.abs(wanted - own).sum()))
         driven = wanted if teacher_drives else own
         noisy = driven + cfg.action_noise * rng.standard_normal(own.shape)

@@ -246,6 +246,37 @@ def lane_neighbours(
     return out
 
 
+def with_cars(
+    obs: np.ndarray,
+    near: Surroundings,
+    lefthand: bool,
+    lane_block: bool,
+    half_lengths: float,
+) -> np.ndarray:
+    """``obs`` with other cars: its car slots (and, if ``lane_block``, its lane block, the
+    last items) rebuilt from ``near`` as :func:`observation_vector` and
+    :func:`lane_neighbours` build them; the cars farther than ``CAR_RANGE_M`` dropped, the
+    ``N_CARS`` nearest kept, nearest first. Everything else (the ego, the rays, the
+    curvature preview) is ``obs``'s; ``half_lengths``: the ego's and a car's half lengths [m]."""
+    dist = np.hypot(near.xy[:, 0], near.xy[:, 1])
+    order = [i for i in np.argsort(dist, kind="stable") if dist[i] <= CAR_RANGE_M][:N_CARS]
+    xs = [float(near.xy[i, 0]) for i in order]
+    ys = [float(near.xy[i, 1]) for i in order]
+    rel = [float(near.rel_speed[i]) for i in order]
+    side = 1.0 if lefthand else -1.0
+    slots = np.zeros(4 * N_CARS)
+    for k, (x, y, dv) in enumerate(zip(xs, ys, rel, strict=True)):
+        slots[4 * k : 4 * k + 4] = (1.0, x / X_SCALE, side * y / Y_SCALE, dv / REL_SPEED_SCALE)
+    slots[2::4] = np.clip(slots[2::4], -OBS_CLIP, OBS_CLIP)  # the y and relative speed
+    slots[3::4] = np.clip(slots[3::4], -OBS_CLIP, OBS_CLIP)
+    out = np.array(obs, dtype=np.float32, copy=True)
+    out[OBS_SIZE - 4 * N_CARS : OBS_SIZE] = slots
+    if lane_block:
+        lanes = [near.lanes[i] for i in order]
+        out[-LANE_NEIGHBOUR_ITEMS:] = lane_neighbours(xs, rel, lanes, half_lengths)
+    return out
+
+
 _LATERAL = [0, 2, 3, *range(16, OBS_SIZE, 4)]  # heading error, v_y, p, every car's y
 _RAYS = slice(4, 4 + N_RAYS)
 

@@ -112,6 +112,10 @@ class CruiseDriver:
         )
         self.target: int | None = None  # the lane it drives toward
         self.lane_changes = 0
+        # whether the last action would have been the same whatever the passing lane's cars:
+        # the traveling lane held, no move under way, no leader slow enough to pass, so the
+        # lane choice did not look across and IDM followed the traveling lane's leader alone
+        self.blind_to_passing_lane = False
         self._curvature: tuple[RoadGeometry, np.ndarray, np.ndarray] | None = None
 
     def act(self, env: HighwayCruiseEnv) -> np.ndarray:
@@ -127,7 +131,18 @@ class CruiseDriver:
         lane = 0 if g.lane_offset(proj.d) < 0 else 1
         if self.target is None or env.episode_steps == 0:
             self.target = lane
+        moving = self.target != lane  # a move under way goes on if the target lane's gaps do
         self.target = self._choose_lane(env, lane, self.target)
+        near = env.surroundings
+        self.blind_to_passing_lane = (
+            near is not None
+            and lane == 0
+            and self.target == 0
+            and not moving
+            and not self._too_slow(
+                _leader_speed(near, 0, st.speed, self._half(env), self._reach(st.speed))
+            )
+        )
         a_x = self.keep[self.target].accelerations(env)[0]
         if self.target != lane:  # mid-change: also stay behind the leader it leaves
             a_x = min(a_x, self.keep[lane].accelerations(env)[0])
@@ -167,8 +182,7 @@ class CruiseDriver:
         near = env.surroundings
         if near is None:
             return target
-        v = env.ego.state.speed
-        half = (env.params.length + CAR_LENGTH_M) / 2
+        v, half = env.ego.state.speed, self._half(env)
         if target != lane:  # changing: go on unless the gap has closed to half of the need
             return target if self._gap_ok(near, target, v, half, self.abort_share) else lane
         want = self._wanted_lane(near, lane, v, half)
@@ -179,17 +193,29 @@ class CruiseDriver:
 
     def _wanted_lane(self, near: Surroundings, lane: int, v: float, half: float) -> int:
         """The lane it would rather be in, ignoring the gap."""
-        reach = max(40.0, self.lookahead_s * max(v, self.v0))
-        lead = {k: _leader_speed(near, k, v, half, reach) for k in (0, 1)}
+        lead = {k: _leader_speed(near, k, v, half, self._reach(v)) for k in (0, 1)}
         if lane == 0:
-            # judged against the desired speed: behind it, the ego drives the leader's
-            slow = lead[0] is not None and lead[0] < self.v0 - self.slower
+            slow = self._too_slow(lead[0])
             better = lead[1] is None or (lead[0] is not None and lead[1] > lead[0] + 2.0)
             return 1 if slow and better else 0
         # passing lane: back when the traveling lane ahead lets it drive its desired speed
         # (not its speed now: behind the car it passes it would return at once)
         free = lead[0] is None or lead[0] >= self.v0 - self.slower + self.return_margin
         return 0 if free else 1
+
+    @staticmethod
+    def _half(env: HighwayCruiseEnv) -> float:
+        """The ego's and a car's half lengths [m]: centre distance minus bumper gap."""
+        return (env.params.length + CAR_LENGTH_M) / 2
+
+    def _reach(self, v: float) -> float:
+        """How far ahead a leader counts [m] (``lookahead_s``, at least 40 m)."""
+        return max(40.0, self.lookahead_s * max(v, self.v0))
+
+    def _too_slow(self, leader_speed: float | None) -> bool:
+        """Whether a traveling-lane leader at this speed [m/s] (None: none) is worth
+        passing; judged against the desired speed: behind it, the ego drives the leader's."""
+        return leader_speed is not None and leader_speed < self.v0 - self.slower
 
     def _gap_ok(
         self, near: Surroundings, lane: int, v: float, half: float, share: float = 1.0

@@ -33,7 +33,7 @@ from sumo_rl_drive.distillation import (
     distil,
     teacher_preview_m,
 )
-from sumo_rl_drive.env.observation import OBS_SIZE, RAY_RANGE_M
+from sumo_rl_drive.env.observation import LANE_NEIGHBOUR_ITEMS, N_CARS, OBS_SIZE, RAY_RANGE_M
 from sumo_rl_drive.errors import CheckpointError
 from sumo_rl_drive.output_files import EVALUATION_META
 from sumo_rl_drive.policies.trained import policy_env
@@ -120,6 +120,8 @@ def test_alongside_means_a_near_car_of_the_other_lane(
         (["--brake-weight", "-1"], "--brake-weight -1.0 must be >= 0"),
         (["--alongside-weight", "nan"], "--alongside-weight nan must be >= 0"),
         (["--mirror"], "--mirror needs circuit scenarios"),  # the default highway scenarios
+        (["--passing-lane-copies", "-1"], "--passing-lane-copies -1 must be >= 0"),
+        (["--passing-lane-copies", "2"], "--passing-lane-copies needs --teacher cruise"),
         (["--teacher", "racing-line"], "racing-line needs circuit scenarios"),
     ],
 )
@@ -193,6 +195,47 @@ def test_the_cruise_teacher_labels_every_step_and_drives_the_first_round(tmp_pat
     assert list(rounds.columns) == [
         "round", "steps", "override_share", "collisions", "offroad", "loss", "disagreement",
     ]  # fmt: skip
+
+
+@pytest.mark.sumo
+def test_passing_lane_copies_label_the_states_where_the_rule_ignores_that_lane(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    import sumo_rl_drive.distillation as di
+
+    fitted: list[tuple[np.ndarray, np.ndarray]] = []
+    fit = di._fit
+
+    def spy(student: Any, obs: list[np.ndarray], labels: list[np.ndarray], *rest: Any) -> float:
+        fitted.append((np.asarray(obs), np.asarray(labels)))
+        return fit(student, obs, labels, *rest)
+
+    monkeypatch.setattr(di, "_fit", spy)
+    agent = ROOT / "agents" / "a3c-highway-lane-choice.yaml"
+    cfg = DistilConfig(
+        rounds=1, episodes_per_round=1, starts_per_round=0, epochs=1, length_s=10.0,
+        teacher="cruise", passing_lane_copies=2,
+    )  # fmt: skip
+    # an empty traveling lane beside a 12 /km passing lane: blind until it moves over
+    scenario = ROOT / "routes" / "validation" / "v13-empty-traveling.yaml"
+    (report,) = distil(None, [scenario], tmp_path / "s.pt", cfg, agent=agent)
+    obs, labels = fitted[0]
+    assert report.steps == 100 and report.collisions == 0  # the copies are not steps
+    # each state is followed by its copies: the same label, ego, rays and curvature
+    # preview, other cars (slots and the lane block)
+    kept = np.r_[0 : OBS_SIZE - 4 * N_CARS, OBS_SIZE : obs.shape[1] - LANE_NEIGHBOUR_ITEMS]
+    groups, moved, i = [], 0, 0
+    while i < len(obs):
+        j = i + 1
+        while (
+            j < len(obs) and (labels[j] == labels[i]).all() and (obs[j, kept] == obs[i, kept]).all()
+        ):
+            moved += not np.array_equal(obs[j], obs[i])
+            j += 1
+        groups.append(j - i)
+        i = j
+    assert len(groups) == report.steps and set(groups) <= {1, 3} and 3 in groups
+    assert moved > 0  # the passing lane's cars moved or gone
 
 
 @pytest.mark.sumo

@@ -257,3 +257,51 @@ def test_observation_settings_size_and_record():
     assert full.size == ob.OBS_SIZE + 2 + ob.LANE_NEIGHBOUR_ITEMS
     assert full == AgentConfig(curvature_preview_m=(0, 50, 300), lane_neighbours=True).observation
     assert hash(full) == hash(ObservationSettings(None, (0.0, 50.0, 300.0), True))
+
+
+# ---------------------------------------------------------------------------- other cars
+
+
+def _full_observation(g, st, near, tail_before=(0.3, -0.2)):
+    """The env's vector: cars, a 2-window preview stand-in, the lane block."""
+    xs, ys = near.xy.T.tolist()
+    rel = near.rel_speed.tolist()
+    half = (EGO_LEN + 2 * HALF_CAR) / 2
+    tail = [*tail_before, *ob.lane_neighbours(xs, rel, list(near.lanes), half)]
+    return ob.observation_vector(g, st, g.project(st.x, st.y), xs, ys, rel, tail=tail)
+
+
+@pytest.mark.parametrize("side", ["left", "right"])
+def test_with_cars_rebuilds_the_slots_and_the_lane_block_as_the_env(side, request):
+    g = request.getfixturevalue(f"{side}_geometry")
+    rng = np.random.default_rng(1)
+    x, y, h = g.point_at(400.0, g.lane_centre_d(0))
+    st = ego(x, y, h + 0.02, 30.0)
+    cars = {
+        f"c{k}": car(x + rng.uniform(-150, 150), y + rng.uniform(-5, 5), h, 30.0, k % 2)
+        for k in range(14)
+    }
+    near = surroundings(st, EGO_LEN, 0, cars)
+    obs = _full_observation(g, st, near)
+    half = (EGO_LEN + 2 * HALF_CAR) / 2
+    np.testing.assert_array_equal(ob.with_cars(obs, near, g.lefthand, True, half), obs)
+    # the traveling lane's cars alone: as the env would see them (the ten kept, nearest first)
+    mine = [i for i, lane in enumerate(near.lanes) if lane == 0]
+    fewer = Surroundings(
+        tuple(near.ids[i] for i in mine), near.xy[mine], near.rel_speed[mine],
+        tuple(near.lanes[i] for i in mine), near.leader_gap_m,
+    )  # fmt: skip
+    rebuilt = ob.with_cars(obs, fewer, g.lefthand, True, half)
+    np.testing.assert_array_equal(rebuilt, _full_observation(g, st, fewer))
+    assert not np.array_equal(rebuilt, obs)
+    # moved cars are sorted again and dropped beyond the range
+    moved = near._replace(xy=near.xy * np.array([[3.0, 1.0]]))
+    kept = [i for i in np.argsort(np.hypot(*moved.xy.T)) if np.hypot(*moved.xy[i]) <= 200]
+    sorted_moved = Surroundings(
+        tuple(near.ids[i] for i in kept), moved.xy[kept], near.rel_speed[kept],
+        tuple(near.lanes[i] for i in kept), near.leader_gap_m,
+    )  # fmt: skip
+    assert len(kept) < len(near.ids)
+    np.testing.assert_array_equal(
+        ob.with_cars(obs, moved, g.lefthand, True, half), _full_observation(g, st, sorted_moved)
+    )

@@ -7,6 +7,7 @@ import math
 from pathlib import Path
 from typing import Any
 
+import numpy as np
 import pytest
 from helpers import stand_in_env
 
@@ -189,3 +190,43 @@ def test_behind_a_slow_leader_it_keeps_the_gap_the_risk_term_wants(g: Any) -> No
     env = situation(g, STRAIGHT_S, g.lane_centre_d(0), 60 * KMH, (34.0, 0, 60 * KMH))
     assert CruiseDriver().accelerations(env)[0] < 0.0
     assert CruiseDriver(follow_gap_m=0.0).accelerations(env)[0] > 0.0
+
+
+PASSING_LANE_TRAFFIC = [
+    [],
+    [(5.0, 1, 150 * KMH)],  # alongside
+    [(60.0, 1, 150 * KMH), (-40.0, 1, 150 * KMH)],
+    [(-15.0, 1, 130 * KMH), (25.0, 1, 120 * KMH), (120.0, 1, 140 * KMH)],
+]
+
+
+@pytest.mark.parametrize("leader", [None, (50.0, 0, 105 * KMH), (25.0, 0, 110 * KMH)])
+def test_where_it_says_it_ignores_the_passing_lane_its_action_does(
+    g: Any, leader: tuple[float, int, float] | None
+) -> None:
+    own = [] if leader is None else [leader]
+    actions = []
+    for cars in PASSING_LANE_TRAFFIC:
+        env = situation(g, STRAIGHT_S, g.lane_centre_d(0), 112 * KMH, *own, *cars)
+        driver = CruiseDriver()
+        actions.append(driver.act(env))
+        assert driver.blind_to_passing_lane and driver.target == 0
+    for action in actions[1:]:
+        np.testing.assert_array_equal(action, actions[0])
+
+
+def test_it_looks_across_behind_a_slow_leader_in_the_passing_lane_or_mid_move(g: Any) -> None:
+    slow = (40.0, 0, 80 * KMH)
+    blocked = situation(g, STRAIGHT_S, g.lane_centre_d(0), 90 * KMH, slow, (2.0, 1, 95 * KMH))
+    driver = CruiseDriver()
+    driver.act(blocked)  # stays behind the slow car only because the passing lane is full
+    assert driver.target == 0 and not driver.blind_to_passing_lane
+    passing = situation(g, STRAIGHT_S, g.lane_centre_d(1), 120 * KMH)
+    driver = CruiseDriver()
+    driver.act(passing)
+    assert not driver.blind_to_passing_lane
+    d_mid = 0.7 * g.lane_centre_d(0)  # called off mid-move: the target lane's gap decided it
+    driver = CruiseDriver()
+    driver.act(situation(g, STRAIGHT_S, d_mid, 90 * KMH, slow))
+    driver.act(situation(g, STRAIGHT_S, d_mid, 90 * KMH, slow, (1.0, 1, 95 * KMH)))
+    assert driver.target == 0 and not driver.blind_to_passing_lane

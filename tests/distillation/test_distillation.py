@@ -31,6 +31,7 @@ from sumo_rl_drive.distillation import (
     _fit,
     car_in_other_lane,
     distil,
+    passing_lane_moved,
     teacher_preview_m,
 )
 from sumo_rl_drive.env.observation import LANE_NEIGHBOUR_ITEMS, N_CARS, OBS_SIZE, RAY_RANGE_M
@@ -108,6 +109,29 @@ def test_alongside_means_a_near_car_of_the_other_lane(
     g = left_geometry
     env = stand_in_env(g, 100.0, g.lane_centre_d(0), 25.0, car)
     assert car_in_other_lane(env, 30.0) is beside
+
+
+def test_passing_lane_moved_keeps_the_traveling_lane_and_moves_or_drops_the_other(
+    left_geometry: Any,
+) -> None:
+    g = left_geometry
+    cars = [(ds, k % 2, 30.0 + k) for k, ds in enumerate(range(-90, 100, 12))]
+    near = stand_in_env(g, 100.0, g.lane_centre_d(0), 30.0, *cars).surroundings
+    rng = np.random.default_rng(0)
+    counts = []
+    for _ in range(20):
+        moved = passing_lane_moved(near, rng)
+        same = {vid: k for k, vid in enumerate(near.ids)}
+        counts.append(sum(lane == 1 for lane in moved.lanes))
+        for k, vid in enumerate(moved.ids):
+            was = same[vid]
+            assert moved.lanes[k] == near.lanes[was] and moved.rel_speed[k] == near.rel_speed[was]
+            assert moved.xy[k, 1] == near.xy[was, 1]
+            shift = moved.xy[k, 0] - near.xy[was, 0]
+            assert shift == 0 if near.lanes[was] == 0 else abs(shift) <= 60.0
+        assert sum(lane == 0 for lane in moved.lanes) == sum(lane == 0 for lane in near.lanes)
+    passing = sum(lane == 1 for lane in near.lanes)
+    assert min(counts) < passing / 2 < max(counts)  # each gone at even odds
 
 
 @pytest.mark.parametrize(

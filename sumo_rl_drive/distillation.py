@@ -143,7 +143,10 @@ class DistilConfig:
     # rule's action ignores the passing lane (CruiseDriver.blind_to_passing_lane), the
     # passing lane's cars in each moved or gone (passing_lane_moved): the student's speed
     # in the traveling lane should not follow cars the rule does not look at (session 17's
-    # student held 112-113 km/h on v06 while a 150 km/h car passed, where the rule braked)
+    # student held 112-113 km/h on v06 while a 150 km/h car passed, where the rule braked).
+    # The state and its copies share its weight: the data's balance between the traveling
+    # lane and the rest stays (a copy at full weight, session 18: v06 met, but v09's
+    # passing lane 2 km/h slower, 41 points under the target)
     passing_lane_copies: int = 0
 
 
@@ -476,10 +479,11 @@ def _drive(
         with torch.no_grad():
             own = student(x)[0].numpy()
         wanted, weight, copies = label(obs, env)
+        share = 1.0 / (1 + len(copies))  # the state's weight, shared out over its copies
         for sample in (obs, *copies):
             data.labels.append(wanted)
             data.obs.append(sample)
-            data.weights.append(weight)
+            data.weights.append((weight[0] * share, weight[1] * share) if copies else weight)
         gaps.append(float(np.abs(wanted - own).sum()))
         driven = wanted if teacher_drives else own
         noisy = driven + cfg.action_noise * rng.standard_normal(own.shape)

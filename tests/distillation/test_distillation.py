@@ -227,12 +227,12 @@ def test_passing_lane_copies_label_the_states_where_the_rule_ignores_that_lane(
 ) -> None:
     import sumo_rl_drive.distillation as di
 
-    fitted: list[tuple[np.ndarray, np.ndarray]] = []
+    fitted: list[tuple[np.ndarray, ...]] = []
     fit = di._fit
 
-    def spy(student: Any, obs: list[np.ndarray], labels: list[np.ndarray], *rest: Any) -> float:
-        fitted.append((np.asarray(obs), np.asarray(labels)))
-        return fit(student, obs, labels, *rest)
+    def spy(student: Any, obs: Any, labels: Any, weights: Any, *rest: Any) -> float:
+        fitted.append((np.asarray(obs), np.asarray(labels), np.asarray(weights)))
+        return fit(student, obs, labels, weights, *rest)
 
     monkeypatch.setattr(di, "_fit", spy)
     agent = ROOT / "agents" / "a3c-highway-lane-choice.yaml"
@@ -243,7 +243,7 @@ def test_passing_lane_copies_label_the_states_where_the_rule_ignores_that_lane(
     # an empty traveling lane beside a 12 /km passing lane: blind until it moves over
     scenario = ROOT / "routes" / "validation" / "v13-empty-traveling.yaml"
     (report,) = distil(None, [scenario], tmp_path / "s.pt", cfg, agent=agent)
-    obs, labels = fitted[0]
+    obs, labels, weights = fitted[0]
     assert report.steps == 100 and report.collisions == 0  # the copies are not steps
     # each state is followed by its copies: the same label, ego, rays and curvature
     # preview, other cars (slots and the lane block)
@@ -257,6 +257,8 @@ def test_passing_lane_copies_label_the_states_where_the_rule_ignores_that_lane(
             moved += not np.array_equal(obs[j], obs[i])
             j += 1
         groups.append(j - i)
+        # the state's weight shared out: the lateral label's is 1 (no --alongside-weight)
+        np.testing.assert_allclose(weights[i:j, 1], 1 / (j - i))
         i = j
     assert len(groups) == report.steps and set(groups) <= {1, 3} and 3 in groups
     assert moved > 0  # the passing lane's cars moved or gone

@@ -216,7 +216,7 @@ def _distil(a: argparse.Namespace) -> int:
         loss=a.loss,
         brake_weight=a.brake_weight,
         alongside_weight=a.alongside_weight,
-        passing_lane_copies=a.passing_lane_copies,
+        ignored_car_copies=a.ignored_car_copies,
         mirror=a.mirror,
     )
     scenarios = a.scenario or list(DISTIL_SCENARIOS)

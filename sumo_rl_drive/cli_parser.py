@@ -394,7 +394,7 @@ def build_parser(handlers: Mapping[str, Handler]) -> argparse.ArgumentParser:
         "crash, rare in the data, count more (default: %(default)s)",
     )
     di.add_argument(
-        "--passing-lane-copies",
+        "--ignored-car-copies",
         type=int,
         default=0,
         metavar="K",

@@ -51,6 +51,7 @@ from sumo_rl_drive.atomic import atomic_open, atomic_write_text
 from sumo_rl_drive.builtin import resolve_agent, resolve_checkpoint, resolve_scenario
 from sumo_rl_drive.env.highway import HighwayCruiseEnv
 from sumo_rl_drive.env.observation import (
+    N_CARS,
     RAY_RANGE_M,
     Surroundings,
     mirror_observation,
@@ -140,14 +141,14 @@ class DistilConfig:
     loss: Literal["mse", "l1", "smooth-l1"] = "mse"
     mirror: bool = False  # also fit every sample's mirror image (module docstring; circuits)
     # the cruise teacher's label is also fitted on this many copies of each state where the
-    # rule's action ignores the passing lane (CruiseDriver.blind_to_passing_lane), the
-    # passing lane's cars in each moved or gone (passing_lane_moved): the student's speed
+    # rule's action ignores every car but its leader (CruiseDriver.sees_only_its_leader),
+    # the others in each moved, re-timed or gone (ignored_cars_moved): the student's speed
     # in the traveling lane should not follow cars the rule does not look at (session 17's
     # student held 112-113 km/h on v06 while a 150 km/h car passed, where the rule braked).
     # The state and its copies share its weight: the data's balance between the traveling
     # lane and the rest stays (a copy at full weight, session 18: v06 met, but v09's
     # passing lane 2 km/h slower, 41 points under the target)
-    passing_lane_copies: int = 0
+    ignored_car_copies: int = 0
 
 
 @dataclass(frozen=True)
@@ -211,11 +212,11 @@ def distil(
         raise ConfigError(f"distil: --brake-weight {cfg.brake_weight} must be >= 0")
     if not (math.isfinite(cfg.alongside_weight) and cfg.alongside_weight >= 0):
         raise ConfigError(f"distil: --alongside-weight {cfg.alongside_weight} must be >= 0")
-    if cfg.passing_lane_copies < 0:
-        raise ConfigError(f"distil: --passing-lane-copies {cfg.passing_lane_copies} must be >= 0")
-    if cfg.passing_lane_copies and cfg.teacher != "cruise":
+    if cfg.ignored_car_copies < 0:
+        raise ConfigError(f"distil: --ignored-car-copies {cfg.ignored_car_copies} must be >= 0")
+    if cfg.ignored_car_copies and cfg.teacher != "cruise":
         raise ConfigError(
-            "distil: --passing-lane-copies needs --teacher cruise (the rule that knows when "
+            "distil: --ignored-car-copies needs --teacher cruise (the rule that knows when "
             "it ignores the passing lane)"
         )
     if cfg.loss not in LOSSES:
@@ -324,7 +325,7 @@ def _distil(
             braking = max(0.0, -float(action[0]))
             beside = cfg.alongside_weight > 0 and car_in_other_lane(env, ALONGSIDE_M)
             weights = (1.0 + cfg.brake_weight * braking, 1.0 + cfg.alongside_weight * beside)
-            return action, weights, _copies(obs, env, driver, cfg.passing_lane_copies, rng)
+            return action, weights, _copies(obs, env, driver, cfg.ignored_car_copies, rng)
         with torch.no_grad():
             wanted = teacher(torch.as_tensor(obs, dtype=torch.float32))[0].numpy()
         before = guard.overrides
@@ -406,27 +407,47 @@ Label = tuple[np.ndarray, Weights, list[np.ndarray]]
 """A state's label: the teacher's action, the loss weights, more observations it labels."""
 Labeller = Callable[[np.ndarray, HighwayCruiseEnv], Label]
 """``label(obs, env) -> Label`` for the state the env is in."""
-PASSING_SHIFT_M = 60.0
-"""How far :func:`passing_lane_moved` moves a passing-lane car, at most, either way [m]."""
+IGNORED_SHIFT_M = 60.0
+"""How far :func:`ignored_cars_moved` moves a car, at most, either way [m]."""
+IGNORED_REL_SPEED = 5.0
+"""How much :func:`ignored_cars_moved` changes a car's speed, at most, either way [m/s]."""
 
 
-def passing_lane_moved(near: Surroundings, rng: np.random.Generator) -> Surroundings:
-    """``near`` with each car of the passing lane (lane 1) gone at even odds, or else moved
-    along the road by up to :data:`PASSING_SHIFT_M` either way; the traveling lane's kept."""
-    keep, xy = [], near.xy.copy()
+def ignored_cars_moved(near: Surroundings, half: float, rng: np.random.Generator) -> Surroundings:
+    """``near`` with each car of the passing lane (lane 1) and each behind the ego in the
+    traveling lane gone at even odds, or else moved along the road by up to
+    :data:`IGNORED_SHIFT_M` and its speed changed by up to :data:`IGNORED_REL_SPEED` (a car
+    behind stays behind, ``half``: the ego's and a car's half lengths [m]); the traveling
+    lane's cars ahead kept as they are."""
+    keep, xy, rel = [], near.xy.copy(), near.rel_speed.copy()
     for i, lane in enumerate(near.lanes):
-        if lane != 1:
+        if lane == 0 and xy[i, 0] > 0:
             keep.append(i)
         elif rng.random() < 0.5:
             keep.append(i)
-            xy[i, 0] += rng.uniform(-PASSING_SHIFT_M, PASSING_SHIFT_M)
+            xy[i, 0] += rng.uniform(-IGNORED_SHIFT_M, IGNORED_SHIFT_M)
+            if lane == 0:
+                xy[i, 0] = min(xy[i, 0], -half - 1.0)
+            rel[i] += rng.uniform(-IGNORED_REL_SPEED, IGNORED_REL_SPEED)
     return Surroundings(
         tuple(near.ids[i] for i in keep),
         xy[keep].reshape(-1, 2),
-        near.rel_speed[keep],
+        rel[keep],
         tuple(near.lanes[i] for i in keep),
         near.leader_gap_m,
     )
+
+
+def _keeps_the_leader(before: Surroundings, after: Surroundings) -> bool:
+    """Whether ``after``'s nearest ``N_CARS`` (what the observation holds) still hold
+    ``before``'s leader, the traveling lane's nearest car ahead (if any)."""
+    ahead = [i for i, lane in enumerate(before.lanes) if lane == 0 and before.xy[i, 0] > 0]
+    if not ahead:
+        return True
+    leader = before.ids[min(ahead, key=lambda i: before.xy[i, 0])]
+    dist = np.hypot(after.xy[:, 0], after.xy[:, 1])
+    k = after.ids.index(leader)
+    return int((dist < dist[k]).sum()) < N_CARS
 
 
 def _copies(
@@ -436,18 +457,21 @@ def _copies(
     count: int,
     rng: np.random.Generator,
 ) -> list[np.ndarray]:
-    """``count`` observations of this state with the passing lane's cars moved or gone,
-    where the rule's last action ignored them (none elsewhere)."""
+    """Up to ``count`` observations of this state with the cars the rule's last action
+    ignored moved or gone (:func:`ignored_cars_moved`; none where it looked at them, and
+    none that would push its leader out of the observed ``N_CARS``)."""
     near = env.surroundings
-    blind = isinstance(driver, CruiseDriver) and driver.blind_to_passing_lane
+    blind = isinstance(driver, CruiseDriver) and driver.sees_only_its_leader
     if not count or near is None or not blind:
         return []
     half = (env.params.length + CAR_LENGTH_M) / 2
     lane_block = env.observation_settings.lane_neighbours
     lefthand = env.geometry.lefthand
+    moved = [ignored_cars_moved(near, half, rng) for _ in range(count)]
     return [
-        with_cars(obs, passing_lane_moved(near, rng), lefthand, lane_block, half)
-        for _ in range(count)
+        with_cars(obs, other, lefthand, lane_block, half)
+        for other in moved
+        if _keeps_the_leader(near, other)
     ]
 
 

@@ -112,10 +112,11 @@ class CruiseDriver:
         )
         self.target: int | None = None  # the lane it drives toward
         self.lane_changes = 0
-        # whether the last action would have been the same whatever the passing lane's cars:
-        # the traveling lane held, no move under way, no leader slow enough to pass, so the
-        # lane choice did not look across and IDM followed the traveling lane's leader alone
-        self.blind_to_passing_lane = False
+        # whether the last action would have been the same whatever the cars but its leader
+        # (the traveling lane's nearest ahead): the traveling lane held, no move under way,
+        # no leader slow enough to pass, so the lane choice did not look across and IDM
+        # followed that leader alone (cars behind, farther ahead, in the passing lane: unseen)
+        self.sees_only_its_leader = False
         self._curvature: tuple[RoadGeometry, np.ndarray, np.ndarray] | None = None
 
     def act(self, env: HighwayCruiseEnv) -> np.ndarray:
@@ -134,7 +135,7 @@ class CruiseDriver:
         moving = self.target != lane  # a move under way goes on if the target lane's gaps do
         self.target = self._choose_lane(env, lane, self.target)
         near = env.surroundings
-        self.blind_to_passing_lane = (
+        self.sees_only_its_leader = (
             near is not None
             and lane == 0
             and self.target == 0

@@ -31,7 +31,7 @@ from sumo_rl_drive.distillation import (
     _fit,
     car_in_other_lane,
     distil,
-    passing_lane_moved,
+    ignored_cars_moved,
     teacher_preview_m,
 )
 from sumo_rl_drive.env.observation import LANE_NEIGHBOUR_ITEMS, N_CARS, OBS_SIZE, RAY_RANGE_M
@@ -111,7 +111,7 @@ def test_alongside_means_a_near_car_of_the_other_lane(
     assert car_in_other_lane(env, 30.0) is beside
 
 
-def test_passing_lane_moved_keeps_the_traveling_lane_and_moves_or_drops_the_other(
+def test_ignored_cars_moved_keeps_the_traveling_lane_and_moves_or_drops_the_other(
     left_geometry: Any,
 ) -> None:
     g = left_geometry
@@ -120,7 +120,7 @@ def test_passing_lane_moved_keeps_the_traveling_lane_and_moves_or_drops_the_othe
     rng = np.random.default_rng(0)
     counts = []
     for _ in range(20):
-        moved = passing_lane_moved(near, rng)
+        moved = ignored_cars_moved(near, rng)
         same = {vid: k for k, vid in enumerate(near.ids)}
         counts.append(sum(lane == 1 for lane in moved.lanes))
         for k, vid in enumerate(moved.ids):
@@ -144,8 +144,8 @@ def test_passing_lane_moved_keeps_the_traveling_lane_and_moves_or_drops_the_othe
         (["--brake-weight", "-1"], "--brake-weight -1.0 must be >= 0"),
         (["--alongside-weight", "nan"], "--alongside-weight nan must be >= 0"),
         (["--mirror"], "--mirror needs circuit scenarios"),  # the default highway scenarios
-        (["--passing-lane-copies", "-1"], "--passing-lane-copies -1 must be >= 0"),
-        (["--passing-lane-copies", "2"], "--passing-lane-copies needs --teacher cruise"),
+        (["--ignored-car-copies", "-1"], "--ignored-car-copies -1 must be >= 0"),
+        (["--ignored-car-copies", "2"], "--ignored-car-copies needs --teacher cruise"),
         (["--teacher", "racing-line"], "racing-line needs circuit scenarios"),
     ],
 )
@@ -222,7 +222,7 @@ def test_the_cruise_teacher_labels_every_step_and_drives_the_first_round(tmp_pat
 
 
 @pytest.mark.sumo
-def test_passing_lane_copies_label_the_states_where_the_rule_ignores_that_lane(
+def test_ignored_car_copies_label_the_states_where_the_rule_ignores_that_lane(
     tmp_path: Path, monkeypatch: pytest.MonkeyPatch
 ) -> None:
     import sumo_rl_drive.distillation as di
@@ -238,7 +238,7 @@ def test_passing_lane_copies_label_the_states_where_the_rule_ignores_that_lane(
     agent = ROOT / "agents" / "a3c-highway-lane-choice.yaml"
     cfg = DistilConfig(
         rounds=1, episodes_per_round=1, starts_per_round=0, epochs=1, length_s=10.0,
-        teacher="cruise", passing_lane_copies=2,
+        teacher="cruise", ignored_car_copies=2,
     )  # fmt: skip
     # an empty traveling lane beside a 12 /km passing lane: blind until it moves over
     scenario = ROOT / "routes" / "validation" / "v13-empty-traveling.yaml"

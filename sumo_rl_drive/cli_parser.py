@@ -398,10 +398,11 @@ def build_parser(handlers: Mapping[str, Handler]) -> argparse.ArgumentParser:
         type=int,
         default=0,
         metavar="K",
-        help="with --teacher cruise, each state where the rule ignores the passing lane "
-        "(in the traveling lane, behind no leader worth passing) is also fitted K times with "
-        "the passing lane's cars moved or gone, same label: the student's speed stops "
-        "following cars the rule does not look at (default: %(default)s)",
+        help="with --teacher cruise, each state where the rule looks at no car but its "
+        "leader (in the traveling lane, behind no leader worth passing) is also fitted K "
+        "times with the other cars (the passing lane's, those behind) moved, re-timed or "
+        "gone, same label and sharing its weight: the student's speed stops following cars "
+        "the rule does not look at (default: %(default)s)",
     )
     di.add_argument(
         "--loss",

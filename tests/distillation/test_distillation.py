@@ -111,27 +111,35 @@ def test_alongside_means_a_near_car_of_the_other_lane(
     assert car_in_other_lane(env, 30.0) is beside
 
 
-def test_ignored_cars_moved_keeps_the_traveling_lane_and_moves_or_drops_the_other(
+def test_ignored_cars_moved_keeps_the_cars_ahead_in_its_lane_and_moves_or_drops_the_rest(
     left_geometry: Any,
 ) -> None:
     g = left_geometry
     cars = [(ds, k % 2, 30.0 + k) for k, ds in enumerate(range(-90, 100, 12))]
     near = stand_in_env(g, 100.0, g.lane_centre_d(0), 30.0, *cars).surroundings
+    half = 4.9
+    rows = zip(near.ids, near.xy, near.lanes, strict=True)
+    ahead = {vid for vid, (x, _), lane in rows if lane == 0 and x > 0}
     rng = np.random.default_rng(0)
     counts = []
     for _ in range(20):
-        moved = ignored_cars_moved(near, rng)
+        moved = ignored_cars_moved(near, half, rng)
         same = {vid: k for k, vid in enumerate(near.ids)}
-        counts.append(sum(lane == 1 for lane in moved.lanes))
+        counts.append(len(moved.ids) - len(ahead))
+        assert ahead <= set(moved.ids)
         for k, vid in enumerate(moved.ids):
             was = same[vid]
-            assert moved.lanes[k] == near.lanes[was] and moved.rel_speed[k] == near.rel_speed[was]
-            assert moved.xy[k, 1] == near.xy[was, 1]
+            assert moved.lanes[k] == near.lanes[was] and moved.xy[k, 1] == near.xy[was, 1]
             shift = moved.xy[k, 0] - near.xy[was, 0]
-            assert shift == 0 if near.lanes[was] == 0 else abs(shift) <= 60.0
-        assert sum(lane == 0 for lane in moved.lanes) == sum(lane == 0 for lane in near.lanes)
-    passing = sum(lane == 1 for lane in near.lanes)
-    assert min(counts) < passing / 2 < max(counts)  # each gone at even odds
+            faster = moved.rel_speed[k] - near.rel_speed[was]
+            if vid in ahead:
+                assert shift == 0 and faster == 0
+            else:
+                assert abs(shift) <= 60.0 and abs(faster) <= 5.0
+            if moved.lanes[k] == 0 and vid not in ahead:
+                assert moved.xy[k, 0] <= -half - 1.0  # behind stays behind
+    others = len(near.ids) - len(ahead)
+    assert min(counts) < others / 2 < max(counts)  # each gone at even odds
 
 
 @pytest.mark.parametrize(

@@ -192,21 +192,21 @@ def test_behind_a_slow_leader_it_keeps_the_gap_the_risk_term_wants(g: Any) -> No
     assert CruiseDriver(follow_gap_m=0.0).accelerations(env)[0] > 0.0
 
 
-PASSING_LANE_TRAFFIC = [
+IGNORED_TRAFFIC = [  # the passing lane's cars and the traveling lane's behind
     [],
     [(5.0, 1, 150 * KMH)],  # alongside
-    [(60.0, 1, 150 * KMH), (-40.0, 1, 150 * KMH)],
-    [(-15.0, 1, 130 * KMH), (25.0, 1, 120 * KMH), (120.0, 1, 140 * KMH)],
+    [(60.0, 1, 150 * KMH), (-40.0, 1, 150 * KMH), (-20.0, 0, 140 * KMH)],
+    [(-15.0, 1, 130 * KMH), (25.0, 1, 120 * KMH), (120.0, 1, 140 * KMH), (-8.0, 0, 60 * KMH)],
 ]
 
 
 @pytest.mark.parametrize("leader", [None, (50.0, 0, 105 * KMH), (25.0, 0, 110 * KMH)])
-def test_where_it_says_it_ignores_the_passing_lane_its_action_does(
+def test_where_it_says_it_sees_only_its_leader_its_action_ignores_the_rest(
     g: Any, leader: tuple[float, int, float] | None
 ) -> None:
-    own = [] if leader is None else [leader]
+    own = [] if leader is None else [leader, (leader[0] + 30.0, 0, 70 * KMH)]  # one beyond
     actions = []
-    for cars in PASSING_LANE_TRAFFIC:
+    for cars in IGNORED_TRAFFIC:
         env = situation(g, STRAIGHT_S, g.lane_centre_d(0), 112 * KMH, *own, *cars)
         driver = CruiseDriver()
         actions.append(driver.act(env))

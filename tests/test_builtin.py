@@ -47,7 +47,7 @@ def test_bare_names_are_the_shipped_files() -> None:
     assert (
         builtin.names(builtin.CHECKPOINT)
         == CHECKPOINTS
-        == ["circuit-a3c", "highway-a3c", "highway-a3c-s16", "highway-a3c-v1"]
+        == ["circuit-a3c", "highway-a3c", "highway-a3c-s17", "highway-a3c-v1"]
     )
 
 

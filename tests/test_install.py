@@ -130,6 +130,7 @@ def test_the_wheel_carries_the_data_and_nothing_else(wheel: Path) -> None:
         "*/highway-a3c-s14/*",
         "*/highway-a3c-s15/*",
         "*/highway-a3c-s16/*",
+        "*/highway-a3c-s17/*",
     )
     assert [n for n in names if any(fnmatch.fnmatch(n, p) for p in junk)] == []
     code = {n for n in names if n.startswith("sumo_rl_drive/") and n not in data}

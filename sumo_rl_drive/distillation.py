@@ -24,6 +24,9 @@ the labels, so the student keeps the policy's driving and learns where to hold i
 With ``mirror`` (circuits only) every label is also fitted in the state's mirror image
 (:func:`~sumo_rl_drive.env.observation.mirror_observation`, the lateral action negated):
 a left hairpin teaches the right one, twice the curves from the same ten courses.
+With ``ignored_car_copies`` (cruise only) every state where the rule looked at no car but
+its leader is also fitted on copies with the other cars moved, re-timed or gone
+(:func:`ignored_cars_moved`), the same label: an invariance the rule has.
 The trunk and the mean head are fitted; the variance head's weights, the critic, the
 observation normalisation and the optimizer statistics stay the checkpoint's.
 """
@@ -146,8 +149,8 @@ class DistilConfig:
     # in the traveling lane should not follow cars the rule does not look at (session 17's
     # student held 112-113 km/h on v06 while a 150 km/h car passed, where the rule braked).
     # The state and its copies share its weight: the data's balance between the traveling
-    # lane and the rest stays (a copy at full weight, session 18: v06 met, but v09's
-    # passing lane 2 km/h slower, 41 points under the target)
+    # lane and the rest stays (session 18, one copy of the passing lane at full weight:
+    # v06 met, but v09's passing-lane driving 2 km/h slower, 41 points under the target)
     ignored_car_copies: int = 0
 
 
@@ -217,7 +220,7 @@ def distil(
     if cfg.ignored_car_copies and cfg.teacher != "cruise":
         raise ConfigError(
             "distil: --ignored-car-copies needs --teacher cruise (the rule that knows when "
-            "it ignores the passing lane)"
+            "it looks at its leader alone)"
         )
     if cfg.loss not in LOSSES:
         raise ConfigError(f"distil: --loss {cfg.loss!r}: allowed {', '.join(LOSSES)}")

@@ -18,6 +18,7 @@ from pathlib import Path
 
 from sumo_rl_drive import output_files
 from sumo_rl_drive.a3c.episodes import EPISODE_COLUMNS, EpisodeRecord
+from sumo_rl_drive.a3c.interrupts import interrupts_deferred
 from sumo_rl_drive.a3c.tensorboard import ScalarStream
 from sumo_rl_drive.a3c.update import UpdateStats
 from sumo_rl_drive.report.csv_log import CsvLog
@@ -110,13 +111,16 @@ class RunStatistics:
         self.last_learner_row: LearnerRow | None = None
 
     def episode(self, record: EpisodeRecord) -> None:
-        """Number a finished episode and write its row."""
-        self.episodes += 1
-        self.collisions += record.collisions
-        self._recent.append(record.ret)
-        self._window.returns.append(record.ret)
-        self._window.collisions += record.collisions
-        self._episodes_log.write(record.numbered(self.episodes, self._wall_clock()).row())
+        """Number a finished episode and write its row: both or neither, also under Ctrl-C
+        (a checkpoint saved on the interrupt counted an episode whose row was not written)."""
+        row = record.numbered(self.episodes + 1, self._wall_clock()).row()
+        with interrupts_deferred():
+            self._episodes_log.write(row)
+            self.episodes += 1
+            self.collisions += record.collisions
+            self._recent.append(record.ret)
+            self._window.returns.append(record.ret)
+            self._window.collisions += record.collisions
 
     def add_sim_time(self, seconds: float) -> None:
         """Count simulated time covered by the workers' steps [s]."""

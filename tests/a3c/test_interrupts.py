@@ -4,13 +4,22 @@ from __future__ import annotations
 
 import os
 import signal
+from collections.abc import Iterator
 
 import pytest
 
 from sumo_rl_drive.a3c.interrupts import interrupts_deferred
 
 
-def test_a_ctrl_c_inside_the_block_is_raised_after_it() -> None:
+@pytest.fixture
+def python_handler() -> Iterator[None]:
+    """SIGINT as in an interactive run (a background job may start with it ignored)."""
+    before = signal.signal(signal.SIGINT, signal.default_int_handler)
+    yield
+    signal.signal(signal.SIGINT, before)
+
+
+def test_a_ctrl_c_inside_the_block_is_raised_after_it(python_handler: None) -> None:
     done = []
     with pytest.raises(KeyboardInterrupt), interrupts_deferred():
         os.kill(os.getpid(), signal.SIGINT)
@@ -19,7 +28,17 @@ def test_a_ctrl_c_inside_the_block_is_raised_after_it() -> None:
     assert signal.getsignal(signal.SIGINT) is signal.default_int_handler
 
 
-def test_without_a_ctrl_c_the_block_just_runs() -> None:
+def test_without_a_ctrl_c_the_block_just_runs(python_handler: None) -> None:
     with interrupts_deferred():
         value = 1
     assert value == 1 and signal.getsignal(signal.SIGINT) is signal.default_int_handler
+
+
+def test_an_ignored_ctrl_c_stays_ignored() -> None:
+    before = signal.signal(signal.SIGINT, signal.SIG_IGN)
+    try:
+        with interrupts_deferred():
+            os.kill(os.getpid(), signal.SIGINT)
+        assert signal.getsignal(signal.SIGINT) is signal.SIG_IGN
+    finally:
+        signal.signal(signal.SIGINT, before)

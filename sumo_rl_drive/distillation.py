@@ -464,8 +464,9 @@ def _copies(
     ignored moved or gone (:func:`ignored_cars_moved`; none where it looked at them, and
     none that would push its leader out of the observed ``N_CARS``)."""
     near = env.surroundings
-    blind = isinstance(driver, CruiseDriver) and driver.sees_only_its_leader
-    if not count or near is None or not blind:
+    if not count or near is None:
+        return []
+    if not (isinstance(driver, CruiseDriver) and driver.sees_only_its_leader(env)):
         return []
     half = (env.params.length + CAR_LENGTH_M) / 2
     lane_block = env.observation_settings.lane_neighbours
@@ -510,7 +511,7 @@ def _drive(
         for sample in (obs, *copies):
             data.labels.append(wanted)
             data.obs.append(sample)
-            data.weights.append((weight[0] * share, weight[1] * share) if copies else weight)
+            data.weights.append((weight[0] * share, weight[1] * share))
         gaps.append(float(np.abs(wanted - own).sum()))
         driven = wanted if teacher_drives else own
         noisy = driven + cfg.action_noise * rng.standard_normal(own.shape)

@@ -201,6 +201,22 @@ def observation_vector(
         hi if p > hi else (lo if p < lo else p),
     ]
     values += [r / RAY_RANGE_M for r in (rays if side > 0 else rays[::-1])]
+    values += car_items(xs, ys, rel_speed, side)
+    values += _ZEROS[len(values) :]
+    values += tail
+    return np.array(values, dtype=np.float32)  # float64 -> float32, as numpy rounds
+
+
+_ZEROS = [0.0] * OBS_SIZE
+
+
+def car_items(
+    xs: Sequence[float], ys: Sequence[float], rel_speed: Sequence[float], side: float
+) -> list[float]:
+    """The car slots' items of the observed cars, nearest first (4 per car, the empty slots
+    not included); ``side``: :func:`lateral_sign`."""
+    hi, lo = OBS_CLIP, -OBS_CLIP
+    values: list[float] = []
     for x, y, dv in zip(xs, ys, rel_speed, strict=True):
         y = side * y / Y_SCALE
         dv = dv / REL_SPEED_SCALE
@@ -210,12 +226,8 @@ def observation_vector(
             hi if y > hi else (lo if y < lo else y),
             hi if dv > hi else (lo if dv < lo else dv),
         )
-    values += _ZEROS[len(values) :]
-    values += tail
-    return np.array(values, dtype=np.float32)  # float64 -> float32, as numpy rounds
+    return values
 
-
-_ZEROS = [0.0] * OBS_SIZE
 
 LANE_NEIGHBOUR_ITEMS = 12  # 2 lanes x (ahead, behind) x (presence, gap, relative speed)
 _NO_NEIGHBOUR = (0.0, CAR_RANGE_M / X_SCALE, 0.0)
@@ -263,14 +275,9 @@ def with_cars(
     xs = [float(near.xy[i, 0]) for i in order]
     ys = [float(near.xy[i, 1]) for i in order]
     rel = [float(near.rel_speed[i]) for i in order]
-    side = 1.0 if lefthand else -1.0
-    slots = np.zeros(4 * N_CARS)
-    for k, (x, y, dv) in enumerate(zip(xs, ys, rel, strict=True)):
-        slots[4 * k : 4 * k + 4] = (1.0, x / X_SCALE, side * y / Y_SCALE, dv / REL_SPEED_SCALE)
-    slots[2::4] = np.clip(slots[2::4], -OBS_CLIP, OBS_CLIP)  # the y and relative speed
-    slots[3::4] = np.clip(slots[3::4], -OBS_CLIP, OBS_CLIP)
+    items = car_items(xs, ys, rel, 1.0 if lefthand else -1.0)
     out = np.array(obs, dtype=np.float32, copy=True)
-    out[OBS_SIZE - 4 * N_CARS : OBS_SIZE] = slots
+    out[OBS_SIZE - 4 * N_CARS : OBS_SIZE] = items + [0.0] * (4 * N_CARS - len(items))
     if lane_block:
         lanes = [near.lanes[i] for i in order]
         out[-LANE_NEIGHBOUR_ITEMS:] = lane_neighbours(xs, rel, lanes, half_lengths)

@@ -112,11 +112,7 @@ class CruiseDriver:
         )
         self.target: int | None = None  # the lane it drives toward
         self.lane_changes = 0
-        # whether the last action would have been the same whatever the cars but its leader
-        # (the traveling lane's nearest ahead): the traveling lane held, no move under way,
-        # no leader slow enough to pass, so the lane choice did not look across and IDM
-        # followed that leader alone (cars behind, farther ahead, in the passing lane: unseen)
-        self.sees_only_its_leader = False
+        self._held_traveling = False  # the last act kept the traveling lane, no move under way
         self._curvature: tuple[RoadGeometry, np.ndarray, np.ndarray] | None = None
 
     def act(self, env: HighwayCruiseEnv) -> np.ndarray:
@@ -134,20 +130,22 @@ class CruiseDriver:
             self.target = lane
         moving = self.target != lane  # a move under way goes on if the target lane's gaps do
         self.target = self._choose_lane(env, lane, self.target)
-        near = env.surroundings
-        self.sees_only_its_leader = (
-            near is not None
-            and lane == 0
-            and self.target == 0
-            and not moving
-            and not self._too_slow(
-                _leader_speed(near, 0, st.speed, self._half(env), self._reach(st.speed))
-            )
-        )
+        self._held_traveling = lane == 0 and self.target == 0 and not moving
         a_x = self.keep[self.target].accelerations(env)[0]
         if self.target != lane:  # mid-change: also stay behind the leader it leaves
             a_x = min(a_x, self.keep[lane].accelerations(env)[0])
         return min(a_x, self._curve_accel_x(g, proj.s, st.speed)), self._lateral(env, proj)
+
+    def sees_only_its_leader(self, env: HighwayCruiseEnv) -> bool:
+        """Whether the last :meth:`act` (on ``env`` as it is now) would have been the same
+        whatever the cars but its leader (the traveling lane's nearest ahead): the traveling
+        lane held, no move under way, no leader slow enough to pass, so the lane choice did
+        not look across and IDM followed that leader alone (cars behind, farther ahead, in
+        the passing lane: unseen). Asked only by ``distil``, not on every step."""
+        near, v = env.surroundings, env.ego.state.speed
+        if not self._held_traveling or near is None:
+            return False
+        return not self._too_slow(_leader_speed(near, 0, v, self._half(env), self._reach(v)))
 
     def _lateral(self, env: HighwayCruiseEnv, proj: Projection) -> float:
         """Lateral acceleration toward the target lane's centre [m/s², + left]: the road's

@@ -210,7 +210,7 @@ def test_where_it_says_it_sees_only_its_leader_its_action_ignores_the_rest(
         env = situation(g, STRAIGHT_S, g.lane_centre_d(0), 112 * KMH, *own, *cars)
         driver = CruiseDriver()
         actions.append(driver.act(env))
-        assert driver.sees_only_its_leader and driver.target == 0
+        assert driver.sees_only_its_leader(env) and driver.target == 0
     for action in actions[1:]:
         np.testing.assert_array_equal(action, actions[0])
 
@@ -220,13 +220,14 @@ def test_it_looks_across_behind_a_slow_leader_in_the_passing_lane_or_mid_move(g:
     blocked = situation(g, STRAIGHT_S, g.lane_centre_d(0), 90 * KMH, slow, (2.0, 1, 95 * KMH))
     driver = CruiseDriver()
     driver.act(blocked)  # stays behind the slow car only because the passing lane is full
-    assert driver.target == 0 and not driver.sees_only_its_leader
+    assert driver.target == 0 and not driver.sees_only_its_leader(blocked)
     passing = situation(g, STRAIGHT_S, g.lane_centre_d(1), 120 * KMH)
     driver = CruiseDriver()
     driver.act(passing)
-    assert not driver.sees_only_its_leader
+    assert not driver.sees_only_its_leader(passing)
     d_mid = 0.7 * g.lane_centre_d(0)  # called off mid-move: the target lane's gap decided it
     driver = CruiseDriver()
     driver.act(situation(g, STRAIGHT_S, d_mid, 90 * KMH, slow))
-    driver.act(situation(g, STRAIGHT_S, d_mid, 90 * KMH, slow, (1.0, 1, 95 * KMH)))
-    assert driver.target == 0 and not driver.sees_only_its_leader
+    crowded = situation(g, STRAIGHT_S, d_mid, 90 * KMH, slow, (1.0, 1, 95 * KMH))
+    driver.act(crowded)
+    assert driver.target == 0 and not driver.sees_only_its_leader(crowded)

@@ -17,8 +17,8 @@ every worker then steps the same statistics. The step count is a tensor (an int 
 break ``torch.optim``'s state handling) and is only informational: the non-centred rule
 has no bias correction. Workers update without a lock. When the parameters, their
 gradients and the statistics are each one flat tensor (:mod:`.flat_params`:
-``build_models`` nets and the A3C hand-off), a step is five ops in all; otherwise five
-per parameter.
+``build_models`` nets and the A3C hand-off), a step is one pass of torch's fused
+kernel over them (see ``_rmsprop``); otherwise five ops per parameter.
 """
 
 from __future__ import annotations
@@ -57,7 +57,7 @@ class SharedRMSprop(torch.optim.Optimizer):
                 state["step"] = steps[i]
                 state["square_avg"] = flat[offset : offset + p.numel()].view_as(p)
                 offset += p.numel()
-        self._scratch: dict[int, torch.Tensor] = {}  # this process's sqrt buffers (not pickled)
+        self._scratch: dict[int, torch.Tensor] = {}  # this process's step buffers (not pickled)
 
     def share_memory(self) -> SharedRMSprop:
         """Move every state tensor to shared memory (call before the workers start)."""
@@ -124,7 +124,7 @@ class SharedRMSprop(torch.optim.Optimizer):
                 key = flat_s.data_ptr()  # the statistics' memory: one buffer per group
                 scratch = self._scratch.get(key)
                 if scratch is None or scratch.shape != flat_s.shape:
-                    scratch = self._scratch[key] = torch.empty_like(flat_s)
+                    scratch = self._scratch[key] = torch.zeros_like(flat_s)
                 _rmsprop(flat_p, flat_g, flat_s, lr, alpha, eps, scratch)
                 continue
             for p, s in zip(params, states, strict=True):
@@ -138,6 +138,11 @@ class SharedRMSprop(torch.optim.Optimizer):
         self._scratch = {}
 
 
+_NO_BIAS_CORRECTION = torch.tensor(1e9)
+"""The step count handed to torch's fused Adam: ``1 - alpha ** 1e9`` is exactly 1."""
+_fused = True  # whether torch's fused Adam kernel runs here (it needs torch >= 2.4 on a CPU)
+
+
 def _rmsprop(
     param: torch.Tensor,
     grad: torch.Tensor,
@@ -147,10 +152,30 @@ def _rmsprop(
     eps: float,
     scratch: torch.Tensor | None = None,
 ) -> None:
-    """One step on one tensor (``scratch``: a buffer of its shape for the root)."""
+    """One step on one tensor (``scratch``: a zeroed buffer of its shape, kept between
+    steps, for the one-pass kernel below).
+
+    With a scratch buffer the step is torch's fused Adam kernel (one vectorised pass over
+    the parameters, the gradient and the statistics instead of five) set to be this
+    RMSprop: ``beta1 = 0`` makes its first moment the gradient itself (written into
+    ``scratch``; ``0 * m + 1 * g`` is ``g`` exactly for a finite ``m``), ``beta2 = alpha``
+    its second moment ``square_avg``, and a step count of 1e9 makes both bias
+    corrections exactly 1. The result equals the five ops' up to float32 rounding
+    (tests/a3c/test_a3c_shared_rmsprop.py). Where the kernel is missing, the five ops.
+    """
+    global _fused
+    if _fused and scratch is not None:
+        try:
+            torch._fused_adam_(
+                [param], [grad], [scratch], [square_avg], [], [_NO_BIAS_CORRECTION],
+                lr=lr, beta1=0.0, beta2=alpha, weight_decay=0.0, eps=eps, amsgrad=False,
+                maximize=False,
+            )  # fmt: skip
+            return
+        except (AttributeError, NotImplementedError, RuntimeError):
+            _fused = False  # an older torch: the ops below from now on
     square_avg.mul_(alpha).addcmul_(grad, grad, value=1.0 - alpha)
-    avg = torch.empty_like(square_avg) if scratch is None else scratch
     # numpy's root: torch's takes a slow path on zeros (~12x; the statistics of inputs
     # and units whose gradient is always 0 are zeros, a third of them in trained nets)
-    np.sqrt(square_avg.numpy(), out=avg.numpy())
+    avg = torch.from_numpy(np.sqrt(square_avg.numpy()))
     param.addcdiv_(grad, avg.add_(eps), value=-lr)

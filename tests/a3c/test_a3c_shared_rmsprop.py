@@ -121,3 +121,57 @@ def test_a_step_in_a_spawned_process_updates_parent_params_and_state() -> None:
         torch.testing.assert_close(p.detach(), q.detach())
         torch.testing.assert_close(opt.state[p]["square_avg"], ref_opt.state[q]["square_avg"])
         assert float(opt.state[p]["step"]) == 1.0
+
+
+def _five_ops(p: torch.Tensor, g: torch.Tensor, s: torch.Tensor) -> None:
+    """The step in five torch ops, as SharedRMSprop took it before the fused kernel."""
+    s.mul_(ALPHA).addcmul_(g, g, value=1.0 - ALPHA)
+    p.addcdiv_(g, s.sqrt().add_(EPS), value=-LR)
+
+
+@pytest.mark.parametrize("flush_denormal", [False, True])
+def test_the_one_pass_step_equals_the_five_ops(flush_denormal: bool) -> None:
+    gen = torch.Generator().manual_seed(0)
+    n = 10_007  # not a multiple of any vector width: the kernel's tail too
+    p_ref = torch.randn(n, generator=gen)
+    s_ref = torch.zeros(n)
+    p, s, scratch = p_ref.clone(), s_ref.clone(), torch.zeros(n)
+    torch.set_flush_denormal(flush_denormal)  # as in a learner process
+    try:
+        for step in range(30):
+            scale = 10.0 ** (-25 + step % 28)  # down to squares in the denormal range
+            g = torch.randn(n, generator=gen) * scale
+            g[torch.rand(n, generator=gen) < 0.2] = 0.0  # dead units: statistics of 0
+            _five_ops(p_ref, g, s_ref)
+            shared_rmsprop._rmsprop(p, g, s, LR, ALPHA, EPS, scratch)
+            # (at the edge of the denormal range one order of the products flushes where
+            # the other does not: 1e-37 apart, nothing beside eps = 0.1)
+            torch.testing.assert_close(s, s_ref, rtol=3e-7, atol=1e-37, msg=f"step {step}")
+            torch.testing.assert_close(p, p_ref, rtol=1e-6, atol=1e-7, msg=f"step {step}")
+            assert torch.equal(scratch, g)  # the first moment is the gradient itself
+    finally:
+        torch.set_flush_denormal(False)
+    assert shared_rmsprop._fused  # the fused kernel ran (torch >= 2.4 on a CPU)
+    assert not torch.equal(p, torch.randn(n, generator=torch.Generator().manual_seed(0)))
+
+
+def test_without_the_fused_kernel_the_five_ops_step(monkeypatch: pytest.MonkeyPatch) -> None:
+    def missing(*args: object, **kwargs: object) -> None:
+        raise NotImplementedError("no fused Adam here")
+
+    monkeypatch.setattr(torch, "_fused_adam_", missing)
+    monkeypatch.setattr(shared_rmsprop, "_fused", True)
+    ours, ref = _params(0), _params(0)
+    ours = [torch.nn.Parameter(v) for v in _flat(ours)]
+    opt = SharedRMSprop(ours, lr=LR, alpha=ALPHA, eps=EPS)
+    ref_opt = torch.optim.RMSprop(ref, lr=LR, alpha=ALPHA, eps=EPS, foreach=False)
+    for grads in _grads(1, 3):
+        for p, g in zip(ours, _flat(grads), strict=True):
+            p.grad = g
+        for q, g in zip(ref, grads, strict=True):
+            q.grad = g.clone()
+        opt.step()
+        ref_opt.step()
+    assert not shared_rmsprop._fused
+    for p, q in zip(ours, ref, strict=True):
+        torch.testing.assert_close(p.detach(), q.detach(), rtol=1e-6, atol=1e-7)

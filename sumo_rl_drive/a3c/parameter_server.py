@@ -13,7 +13,7 @@ one SharedRMSprop step each. Nothing here imports Ray.
 from __future__ import annotations
 
 from collections.abc import Sequence
-from typing import Any
+from typing import Any, cast
 
 import numpy as np
 import torch
@@ -131,6 +131,10 @@ def _set_grads(net: torch.nn.Module, grads: Grads) -> None:
         if target is not None:
             target.copy_(grads)
             return
+    elif all(g is not None for g in grads) and flat_grads(net) is not None:
+        for p, g in zip(params, grads, strict=True):  # into the flat gradient's views, so
+            cast(torch.Tensor, p.grad).copy_(cast(torch.Tensor, g))  # the step is one pass
+        return
         sizes = [p.numel() for p in params]
         grads = [g.view_as(p) for g, p in zip(torch.split(grads, sizes), params, strict=True)]
     for p, g in zip(params, grads, strict=True):

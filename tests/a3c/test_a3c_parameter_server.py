@@ -3,7 +3,6 @@ path's, and the rollout loop runs the same on either link."""
 
 from __future__ import annotations
 
-import copy
 import queue
 from typing import Any
 
@@ -11,7 +10,7 @@ import pytest
 import torch
 from helpers import make_toy_env
 
-from sumo_rl_drive.a3c.checkpoint import models_state
+from sumo_rl_drive.a3c.checkpoint import load_models_state, models_state
 from sumo_rl_drive.a3c.config import AgentConfig
 from sumo_rl_drive.a3c.networks import build_models
 from sumo_rl_drive.a3c.parameter_server import ParameterServer
@@ -152,7 +151,9 @@ def test_one_worker_trains_alike_on_both_links() -> None:
     torch.manual_seed(3)
     start = shared_models(AGENT, 3, 2)
     spec = WorkerSpec(0, 11, make_toy_env, AGENT, 3, 2, step_budget=300)
-    mp_models = copy.deepcopy(start)
+    # a copy laid out as the trainer's (flat; a deepcopy is not): the same one-pass step
+    mp_models = shared_models(AGENT, 3, 2, seed=99)
+    load_models_state(mp_models, models_state(start))
     q: queue.Queue[Any] = queue.Queue()
     with RolloutLoop(spec, SharedMemoryLink(mp_models, _Counter(0), q, 300)) as loop:  # type: ignore[arg-type]
         while loop.rollout():

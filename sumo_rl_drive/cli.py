@@ -185,7 +185,7 @@ def _report(a: argparse.Namespace) -> int:
             raise ConfigError(f"--compare: {out} should be a .png file")
         try:
             table = compare_runs([Path(d) for d in a.dir], out)
-        except FileNotFoundError as e:
+        except (FileNotFoundError, ValueError) as e:
             raise ConfigError(f"report --compare: {e}") from e
         print(table.to_string(float_format=lambda x: f"{x:.1f}"))
         print(out)

@@ -293,8 +293,8 @@ def build_parser(handlers: Mapping[str, Handler]) -> argparse.ArgumentParser:
         "--compare",
         metavar="PNG",
         help="instead: the learning curves of the `train --out` folders DIR ... in one plot "
-        "(mean return per 50,000 steps), written to PNG and beside it as CSV (default: the "
-        "plots of one DIR)",
+        "(mean return per 50,000 steps), written to PNG and beside it as CSV; a DIR that is "
+        "such a CSV adds the runs it holds (default: the plots of one DIR)",
     )
     rep.set_defaults(func=handlers["report"])
 

@@ -151,18 +151,32 @@ def compare_runs(run_dirs: list[Path], out: Path, bin_steps: int = 50_000) -> pd
     """Several runs' learning curves in one plot: the mean return of the episodes that
     ended in each ``bin_steps`` window of global steps, one line per run (labelled by its
     folder name). Writes ``out`` (PNG) and the same table beside it as CSV; returns the
-    table (index: the bin's last global step, a column per run).
+    table (index: the bin's last global step, a column per run). A ``.csv`` file among
+    ``run_dirs`` is such a table, written before: its runs join the plot as they were
+    (to compare new runs with runs whose folders are gone).
 
     Raises:
         FileNotFoundError: a folder has no ``episodes.csv`` with episodes in it.
+        ValueError: a ``.csv`` is not such a table, or two runs have one name.
     """
-    curves = {}
+    curves: dict[str, pd.Series] = {}
     for run in run_dirs:
-        df = _read(run / EPISODES)
-        if not ({"global_step", "return"} <= set(df.columns) and len(df)):
-            raise FileNotFoundError(f"{run}: no episodes in {EPISODES}")
-        bins = ((df["global_step"] - 1) // bin_steps + 1) * bin_steps
-        curves[run.name] = df.groupby(bins)["return"].mean()
+        if run.suffix.lower() == ".csv" and run.is_file():
+            saved = _read(run)
+            if "global_step" not in saved.columns or len(saved.columns) < 2:
+                raise ValueError(f"{run}: not a --compare table (a global_step column, a run's)")
+            named = {str(c): saved.set_index("global_step")[c] for c in saved.columns
+                     if c != "global_step"}  # fmt: skip
+        else:
+            df = _read(run / EPISODES)
+            if not ({"global_step", "return"} <= set(df.columns) and len(df)):
+                raise FileNotFoundError(f"{run}: no episodes in {EPISODES}")
+            bins = ((df["global_step"] - 1) // bin_steps + 1) * bin_steps
+            named = {run.name: df.groupby(bins)["return"].mean()}
+        for name, curve in named.items():
+            if name in curves:
+                raise ValueError(f"{run}: a second run named {name!r}")
+            curves[name] = curve
     table = pd.DataFrame(curves)
     table.index.name = "global_step"
     fig, ax = _figure()

@@ -93,6 +93,24 @@ def test_compare_bins_each_run_and_writes_png_and_csv(tmp_path: Path) -> None:
         compare_runs([tmp_path / "missing"], out)
 
 
+def test_compare_takes_the_runs_of_a_table_it_wrote_before(tmp_path: Path) -> None:
+    runs = [tmp_path / "a", tmp_path / "b", tmp_path / "c"]
+    for run in runs:
+        run.mkdir()
+        _write_run(run)
+    first = compare_runs(runs[:2], tmp_path / "first.png", bin_steps=500)
+    for run in runs[:2]:  # their folders are gone: the table stands for them
+        (run / "episodes.csv").unlink()
+    table = compare_runs([tmp_path / "first.csv", runs[2]], tmp_path / "both.png", bin_steps=500)
+    assert list(table.columns) == ["a", "b", "c"]
+    assert table["a"].tolist() == first["a"].tolist() == table["c"].tolist()
+    with pytest.raises(ValueError, match="second run named 'c'"):
+        compare_runs([tmp_path / "both.csv", runs[2]], tmp_path / "x.png", bin_steps=500)
+    (tmp_path / "bad.csv").write_text("step,a\n1,2\n")
+    with pytest.raises(ValueError, match="not a --compare table"):
+        compare_runs([tmp_path / "bad.csv"], tmp_path / "x.png")
+
+
 def test_report_cli_compare_and_its_errors(
     tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:

@@ -118,14 +118,17 @@ def bench_learner_cli(
     steps: int,
     seed: int,
     backend: BackendName = "mp",
+    rounds: int = 1,
 ) -> int:
     """Print bare-env vs A3C (1 and 2 workers; with ``backend="ray"`` also 2 Ray workers)
-    steps/s and memory per worker."""
+    steps/s and memory per worker (medians over ``rounds`` repetitions)."""
     from sumo_rl_drive.a3c.bench import bench_learner
     from sumo_rl_drive.a3c.config import load_agent
     from sumo_rl_drive.training import HighwayEnvFactory
 
     _check_counts(steps, seed)
+    if rounds < 1:
+        raise ConfigError(f"--rounds: {rounds} must be >= 1")
     # fail early, in this process, on a bad file
     scenario = load_scenario(resolve_scenario(scenario_file))
     agent = load_agent(resolve_agent(agent_file))
@@ -133,7 +136,7 @@ def bench_learner_cli(
         from sumo_rl_drive.a3c.ray_backend import import_ray
 
         import_ray()  # the extra: one line before any measurement
-    r = bench_learner(HighwayEnvFactory(scenario), agent, steps, seed, backend)
+    r = bench_learner(HighwayEnvFactory(scenario), agent, steps, seed, backend, rounds)
     for k, v in r.items():
         print(f"{k:32s} {v}")
     print(json.dumps(r))

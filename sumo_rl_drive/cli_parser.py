@@ -165,6 +165,14 @@ def build_parser(handlers: Mapping[str, Handler]) -> argparse.ArgumentParser:
         "ray_over_mp (default: %(default)s)",
     )
     be.add_argument(
+        "--rounds",
+        type=int,
+        default=1,
+        metavar="N",
+        help="with --learner: repeat the measurements N times and print the medians, each "
+        "ratio the median of the rounds' own (default: %(default)s)",
+    )
+    be.add_argument(
         "--breakdown",
         action="store_true",
         help="where a training step's time goes: the worker loop of the agent in this "

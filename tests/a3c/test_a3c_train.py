@@ -288,6 +288,17 @@ def test_bench_reports_throughput_and_memory() -> None:
     assert figures["bare_env_steps_per_s"] > figures["a3c_1_worker_steps_per_s"]
     assert len(figures["peak_rss_mb_1_worker"]) == 1
     assert len(figures["peak_rss_mb_2_workers"]) == 2
+    overhead = 1e3 / figures["a3c_1_worker_steps_per_s"] - 1e3 / figures["bare_env_steps_per_s"]
+    assert figures["learner_overhead_ms"] == pytest.approx(overhead)
+    assert figures["rounds"] == 1 and "ratio_1_worker_to_bare_rounds" not in figures
+
+
+def test_bench_rounds_report_medians_and_each_round() -> None:
+    figures = bench_learner(make_toy_env, AGENT, steps_per_run=500, seed=0, rounds=3)
+    for key in ("bare_env_steps_per_s", "ratio_1_worker_to_bare", "learner_overhead_ms"):
+        rounds = figures[f"{key}_rounds"]
+        assert len(rounds) == 3 and figures[key] == sorted(rounds)[1], key
+    assert len(figures["peak_rss_mb_2_workers"]) == 6  # every worker process of every round
 
 
 def test_workers_csv_has_a_row_per_launch(tmp_path: Path) -> None:

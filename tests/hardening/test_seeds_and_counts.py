@@ -110,6 +110,22 @@ def test_bench_needs_one_step(
 def test_bench_learner_needs_one_step() -> None:
     with pytest.raises(ConfigError, match="steps_per_run: 0 must be >= 1"):
         bench_learner(make_toy_env, AGENT, steps_per_run=0)
+    with pytest.raises(ConfigError, match="rounds: 0 must be >= 1"):
+        bench_learner(make_toy_env, AGENT, steps_per_run=10, rounds=0)
+
+
+@pytest.mark.parametrize(
+    ("argv", "message"),
+    [
+        (["--learner", "--rounds", "0"], "--rounds: 0 must be >= 1"),
+        (["--rounds", "3"], "bench: --rounds goes with --learner"),
+        (["--breakdown", "--rounds", "2"], "bench: --rounds goes with --learner"),
+    ],
+)
+def test_bench_rounds_are_checked(
+    capsys: pytest.CaptureFixture[str], argv: list[str], message: str
+) -> None:
+    assert one_line_error(capsys, ["bench", *argv]) == f"sumo-rl-drive: error: {message}"
 
 
 def test_train_refuses_more_workers_than_the_machine_holds(

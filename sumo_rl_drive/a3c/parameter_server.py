@@ -131,12 +131,12 @@ def _set_grads(net: torch.nn.Module, grads: Grads) -> None:
         if target is not None:
             target.copy_(grads)
             return
+        sizes = [p.numel() for p in params]
+        grads = [g.view_as(p) for g, p in zip(torch.split(grads, sizes), params, strict=True)]
     elif all(g is not None for g in grads) and flat_grads(net) is not None:
         for p, g in zip(params, grads, strict=True):  # into the flat gradient's views, so
             cast(torch.Tensor, p.grad).copy_(cast(torch.Tensor, g))  # the step is one pass
         return
-        sizes = [p.numel() for p in params]
-        grads = [g.view_as(p) for g, p in zip(torch.split(grads, sizes), params, strict=True)]
     for p, g in zip(params, grads, strict=True):
         p.grad = None if g is None else g.detach().clone()
 

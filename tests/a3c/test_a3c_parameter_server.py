@@ -3,6 +3,7 @@ path's, and the rollout loop runs the same on either link."""
 
 from __future__ import annotations
 
+import copy
 import queue
 from typing import Any
 
@@ -211,3 +212,23 @@ def test_the_flat_wire_format_round_trips_and_updates_alike() -> None:
     load_flat(actor, critic, weights)
     for name, t in by_lists.weights()[0].items():
         assert torch.equal(actor.state_dict()[name], t), name
+
+
+@pytest.mark.parametrize("flat_net", [True, False])
+@pytest.mark.parametrize("as_one_tensor", [True, False])
+def test_gradients_are_set_alike_in_either_form_and_layout(
+    flat_net: bool, as_one_tensor: bool
+) -> None:
+    from sumo_rl_drive.a3c.parameter_server import _set_grads
+
+    torch.manual_seed(0)
+    net, _ = build_models(OBS, ACT, AGENT)
+    if not flat_net:
+        net = copy.deepcopy(net)  # its parameters no longer views of one tensor
+    wanted = [torch.randn_like(p) for p in net.parameters()]
+    grads = torch.cat([g.reshape(-1) for g in wanted]) if as_one_tensor else list(wanted)
+    _set_grads(net, grads)
+    for p, g in zip(net.parameters(), wanted, strict=True):
+        assert p.grad is not None and torch.equal(p.grad, g) and p.grad.data_ptr() != g.data_ptr()
+    _set_grads(net, [None if i == 0 else g for i, g in enumerate(wanted)])  # a missing one
+    assert next(net.parameters()).grad is None

@@ -220,6 +220,7 @@ def _distil(a: argparse.Namespace) -> int:
         alongside_weight=a.alongside_weight,
         ignored_car_copies=a.ignored_car_copies,
         mirror=a.mirror,
+        line_band=a.line_band,
     )
     scenarios = a.scenario or list(DISTIL_SCENARIOS)
 

@@ -429,6 +429,14 @@ def build_parser(handlers: Mapping[str, Handler]) -> argparse.ArgumentParser:
         "only (default: off)",
     )
     di.add_argument(
+        "--line-band",
+        type=float,
+        default=0.5,
+        metavar="P",
+        help="with --teacher racing-line, the line's band |p| <= P (p: -1 .. 1 from edge to "
+        "edge): a narrower line leaves the student more of the track (default: %(default)s)",
+    )
+    di.add_argument(
         "--lr-final",
         type=float,
         metavar="LR",

@@ -13,7 +13,8 @@ Three teachers (``DistilConfig.teacher``):
   :data:`TEACHER_LATERAL` of the grip, braking at :data:`TEACHER_BRAKING`, never faster
   than that brakes to a hairpin within what the student sees (:func:`teacher_preview_m`);
 - ``racing-line``: the same teacher on the racing line
-  (:data:`~sumo_rl_drive.policies.curve_speed.RACING_LINE_P`), which uses the track's width.
+  (within ``|p| <= line_band``, by default
+  :data:`~sumo_rl_drive.policies.curve_speed.RACING_LINE_P`), which uses the track's width.
 
 The student starts as a copy of the checkpoint's actor (or as an agent file's fresh
 networks, with a rule teacher). Each round the student drives (its
@@ -143,6 +144,9 @@ class DistilConfig:
     # line sat 0.03-0.1 (action units, quartiles) off the label, 0.1-0.25 m)
     loss: Literal["mse", "l1", "smooth-l1"] = "mse"
     mirror: bool = False  # also fit every sample's mirror image (module docstring; circuits)
+    # the racing-line teacher's band, |p| <= this (p: -1 .. 1 edge to edge): a narrower line
+    # leaves a student that strays from it more of the track
+    line_band: float = RACING_LINE_P
     # the cruise teacher's label is also fitted on this many copies of each state where the
     # rule's action ignores every car but its leader (CruiseDriver.sees_only_its_leader),
     # the others in each moved, re-timed or gone (ignored_cars_moved): the student's speed
@@ -222,6 +226,10 @@ def distil(
             "distil: --ignored-car-copies needs --teacher cruise (the rule that knows when "
             "it looks at its leader alone)"
         )
+    if not (math.isfinite(cfg.line_band) and 0 < cfg.line_band < 1):
+        raise ConfigError(f"distil: --line-band {cfg.line_band} must be in (0, 1)")
+    if cfg.line_band != RACING_LINE_P and cfg.teacher != "racing-line":
+        raise ConfigError("distil: --line-band needs --teacher racing-line (the line it bounds)")
     if cfg.loss not in LOSSES:
         raise ConfigError(f"distil: --loss {cfg.loss!r}: allowed {', '.join(LOSSES)}")
     if not (math.isfinite(cfg.lateral_weight) and cfg.lateral_weight > 0):
@@ -315,7 +323,7 @@ def _distil(
             lateral=TEACHER_LATERAL,
             braking=TEACHER_BRAKING,
             preview_m=sight,
-            line_p=RACING_LINE_P,
+            line_p=cfg.line_band,
         ),
     }
     driver = rules[cfg.teacher]() if cfg.teacher in rules else None

@@ -55,3 +55,24 @@ def _torch_numerics_restored() -> Any:
     yield
     torch.set_flush_denormal(False)
     torch.set_num_threads(threads)
+
+
+@pytest.fixture(autouse=True)
+def _signal_handlers_restored(request: pytest.FixtureRequest) -> Any:
+    """A test that leaves SIGINT or SIGTERM handled otherwise than it found them (an
+    in-process worker ignores SIGINT) would pass that on to every later test's child
+    processes, which inherit an ignored signal: restore both after each test, and warn
+    naming the test."""
+    import signal
+    import warnings
+
+    before = {sig: signal.getsignal(sig) for sig in (signal.SIGINT, signal.SIGTERM)}
+    yield
+    for sig, handler in before.items():
+        now = signal.getsignal(sig)
+        if now is not handler:
+            signal.signal(sig, handler)
+            warnings.warn(
+                f"{request.node.nodeid} left {sig.name} handled by {now!r}: restored",
+                stacklevel=1,
+            )

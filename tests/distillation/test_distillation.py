@@ -155,6 +155,9 @@ def test_ignored_cars_moved_keeps_the_cars_ahead_in_its_lane_and_moves_or_drops_
         (["--ignored-car-copies", "-1"], "--ignored-car-copies -1 must be >= 0"),
         (["--ignored-car-copies", "2"], "--ignored-car-copies needs --teacher cruise"),
         (["--teacher", "racing-line"], "racing-line needs circuit scenarios"),
+        (["--line-band", "0.3"], "--line-band needs --teacher racing-line"),
+        (["--teacher", "racing-line", "--line-band", "1"], "--line-band 1.0 must be in (0, 1)"),
+        (["--teacher", "racing-line", "--line-band", "nan"], "--line-band nan must be in"),
     ],
 )
 def test_bad_counts_stop_with_one_line(
@@ -304,6 +307,31 @@ def test_the_circuit_teachers_drive_a_circuit_from_random_starts(
     assert any(
         not torch.equal(ckpt.payload["actor"][k], v) for k, v in fresh.payload["actor"].items()
     )
+
+
+@pytest.mark.sumo
+def test_the_racing_line_teacher_drives_within_its_band(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    import sumo_rl_drive.policies.curve_speed as curve_speed
+
+    bands: list[float] = []
+
+    def recorded(g: Any, max_offset: float) -> Any:
+        bands.append(max_offset / g.half_width)
+        return line_of(g, max_offset)
+
+    line_of = curve_speed.racing_line
+    monkeypatch.setattr(curve_speed, "racing_line", recorded)
+    cfg = DistilConfig(
+        rounds=1, episodes_per_round=1, starts_per_round=0, epochs=1, length_s=3.0,
+        teacher="racing-line", line_band=0.25, random_start=True,
+    )  # fmt: skip
+    course = ROOT / "routes" / "circuits" / "course-03.yaml"
+    out = tmp_path / "student.pt"
+    distil(None, [course], out, cfg, agent=ROOT / "agents" / "a3c-circuit.yaml")
+    assert bands and all(b == pytest.approx(0.25) for b in bands)
+    assert read_checkpoint(out).payload["distilled"]["config"]["line_band"] == 0.25
 
 
 def test_the_teacher_plans_as_far_as_the_student_sees() -> None:

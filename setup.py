@@ -22,7 +22,13 @@ DATA_DIR = Path("sumo_rl_drive", "data")
 # folder -> file patterns relative to it, not recursive (agents/highway-a3c/, the policy's training
 # reports and plots, stays out); sumo_rl_drive/builtin.py's SHIPPED_DATA, a test compares
 SHIPPED_DATA = {
-    "routes": ("*.yaml", "generalist/*.yaml", "validation/*.yaml", "circuits/*.yaml"),
+    "routes": (
+        "*.yaml",
+        "generalist/*.yaml",
+        "validation/*.yaml",
+        "circuits/*.yaml",
+        "circuits-check/*.yaml",
+    ),
     "networks": ("*.xml", "courses/*.yaml"),
     "agents": ("*.yaml", "*.pt"),
 }

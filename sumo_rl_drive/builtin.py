@@ -28,7 +28,13 @@ INSTALLED_DATA = PACKAGE_DIR / "data"
 """The installed package's copy of the shipped data (absent in a checkout)."""
 
 SHIPPED_DATA: dict[str, tuple[str, ...]] = {
-    "routes": ("*.yaml", "generalist/*.yaml", "validation/*.yaml", "circuits/*.yaml"),
+    "routes": (
+        "*.yaml",
+        "generalist/*.yaml",
+        "validation/*.yaml",
+        "circuits/*.yaml",
+        "circuits-check/*.yaml",
+    ),
     "networks": ("*.xml", "courses/*.yaml"),
     "agents": ("*.yaml", "*.pt"),
 }

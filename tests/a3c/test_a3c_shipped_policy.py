@@ -77,8 +77,9 @@ CIRCUIT = ROOT / "agents" / "circuit-a3c.pt"
 @pytest.mark.sumo
 def test_the_circuit_policy_laps_the_held_out_course() -> None:
     """The first 150 s of the held-out course's evaluation (agents/circuit-a3c/: 300 s,
-    best lap 109.9 s): on the track throughout, past the 50 m arc after the sweeper
-    where every student without the curvature preview slid off, one lap done. Fails if
+    best lap 105.1 s): on the track throughout, past the 50 m arc after the sweeper
+    where every student without the curvature preview, and the students of the racing
+    line on its full band, slid off, one lap done. Fails if
     the preview's values or the observation's layout drift from those it learnt on."""
     actor, ckpt = load_policy(CIRCUIT)
     edges = ckpt.agent.curvature_preview_m

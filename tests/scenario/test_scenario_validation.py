@@ -450,7 +450,9 @@ def test_cli_build_runs_in_sumo_for_100_s(tmp_path):
 def test_the_shipped_circuits_load_and_take_no_traffic(highway_dict: dict[str, Any]) -> None:
     courses = sorted((ROOT / "routes" / "circuits").glob("*.yaml"))
     assert len(courses) == 11  # ten training courses and the held-out one
-    for path in courses:
+    checks = sorted((ROOT / "routes" / "circuits-check").glob("*.yaml"))
+    assert [p.stem for p in checks] == ["check-a", "check-b"]  # two more held out
+    for path in courses + checks:
         sc = load_scenario(path)
         assert sc.circuit and sc.network_path.is_file()
         assert sc.ego.vehicle_params().friction_mu == 1.0

@@ -40,6 +40,8 @@ class ToyDriveEnv(gymnasium.Env[np.ndarray, np.ndarray]):
     Fault injection for the trainer tests: ``nan_after`` makes the reward NaN from that
     many steps of this env instance on; ``die_after`` makes the process exit abruptly;
     ``hang_on_close`` makes ``close()`` of an env that has stepped never return.
+    ``step_s`` makes every step take at least that long [s]: a test that kills a worker
+    mid-run needs the run to outlast the trainer's noticing, on however fast a machine.
     """
 
     metadata: dict[str, Any] = {"render_modes": []}
@@ -50,6 +52,7 @@ class ToyDriveEnv(gymnasium.Env[np.ndarray, np.ndarray]):
         nan_after: int | None = None,
         die_after: int | None = None,
         hang_on_close: bool = False,
+        step_s: float = 0.0,
     ) -> None:
         self.observation_space = gymnasium.spaces.Box(-5.0, 5.0, (3,), np.float32)
         self.action_space = gymnasium.spaces.Box(-1.0, 1.0, (2,), np.float32)
@@ -57,6 +60,7 @@ class ToyDriveEnv(gymnasium.Env[np.ndarray, np.ndarray]):
         self.nan_after = nan_after
         self.die_after = die_after
         self.hang_on_close = hang_on_close
+        self.step_s = step_s
         self.total_steps = 0
         self._v = V_TARGET
         self._y = 0.0
@@ -76,6 +80,8 @@ class ToyDriveEnv(gymnasium.Env[np.ndarray, np.ndarray]):
         return self._obs(), {}
 
     def step(self, action: np.ndarray) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:
+        if self.step_s > 0:
+            time.sleep(self.step_s)
         a = np.clip(np.asarray(action, dtype=np.float64), -1.0, 1.0)
         self._v += 2.0 * a[0]
         self._y += 0.3 * a[1]

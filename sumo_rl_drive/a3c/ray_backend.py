@@ -20,8 +20,10 @@ from __future__ import annotations
 
 import math
 import os
+import signal
 import socket
 import sys
+import threading
 import time
 from typing import Any
 
@@ -86,6 +88,9 @@ def connect(address: str | None, workers: int) -> bool:
     if address:
         _check_reachable(address)
     options: dict[str, Any] = {"log_to_driver": False, "logging_level": "ERROR"}
+    # ray.init replaces SIGTERM's handler (with sys.exit, and its core worker's with an
+    # abort): the trainer's own (`kill PID` stops a run and saves it) is put back
+    on_term = signal.getsignal(signal.SIGTERM)
     try:
         if address:
             ray.init(address=address, **options)
@@ -100,6 +105,9 @@ def connect(address: str | None, workers: int) -> bool:
         first = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
         where = f"--address {address}" if address else "--backend ray"
         raise ConfigError(f"{where}: cannot start or join Ray ({first})") from None
+    finally:
+        if on_term is not None and threading.current_thread() is threading.main_thread():
+            signal.signal(signal.SIGTERM, on_term)
     _connected_here = True
     return True
 
@@ -276,6 +284,9 @@ class RayBackend:
         self._stopping = False
         self._launch_of: dict[int, int] = {}  # slot -> launch number of its live actor
         self._events: list[Message] = []  # WorkerStarted / WorkerEnded not yet polled
+        # the parameter server's last state, read just before shutdown ends it: a stop's
+        # checkpoint (Ctrl-C, `kill PID`) is saved after the shutdown
+        self._final: tuple[int, bool, Any] | None = None
 
     # -------------------------------------------------------------- workers
     def start(self, slot: int) -> None:
@@ -358,18 +369,32 @@ class RayBackend:
         for slot in list(self._actors):
             self._drop(slot, "stopped")
         self._calls.clear()
+        if self._final is None and self.ray.is_initialized():
+            try:
+                server = self.server
+                self._final = self.ray.get(
+                    [server.global_step.remote(), server.finite.remote(), server.state.remote()]
+                )
+            except Exception:  # a dead parameter server: nothing to keep, the calls say so
+                pass
         disconnect()
 
     # -------------------------------------------------------------- learner state
     def global_step(self) -> int:
+        if self._final is not None:
+            return int(self._final[0])
         return int(self.ray.get(self.server.global_step.remote()))
 
     def finite(self) -> bool:
+        if self._final is not None:
+            return bool(self._final[1])
         return bool(self.ray.get(self.server.finite.remote()))
 
     def models(self) -> SharedModels:
-        """The trainer's copy of the models, refreshed from the parameter server."""
-        load_models_state(self._shared, self.ray.get(self.server.state.remote()))
+        """The trainer's copy of the models, refreshed from the parameter server (after
+        :meth:`shutdown`, its last state)."""
+        state = self._final[2] if self._final is not None else None
+        load_models_state(self._shared, state or self.ray.get(self.server.state.remote()))
         return self._shared
 
 

@@ -10,9 +10,10 @@ import signal
 import sys
 import time
 from pathlib import Path
+from typing import Any
 
 import pytest
-from helpers import make_toy_env
+from helpers import make_toy_env, toy_factory
 
 from sumo_rl_drive.a3c.checkpoint import load_policy
 from sumo_rl_drive.a3c.config import AgentConfig
@@ -34,8 +35,8 @@ def _rows(path: Path) -> tuple[list[str], list[dict[str, str]]]:
         return list(reader.fieldnames or []), rows
 
 
-def _config(out: Path, steps: int, **kw: object) -> TrainConfig:
-    return TrainConfig(env_factory=make_toy_env, agent=AGENT, out_dir=out, steps=steps,
+def _config(out: Path, steps: int, env_factory: Any = make_toy_env, **kw: object) -> TrainConfig:
+    return TrainConfig(env_factory=env_factory, agent=AGENT, out_dir=out, steps=steps,
                        workers=2, seed=3, backend="ray", **kw)  # type: ignore[arg-type]  # fmt: skip
 
 
@@ -71,7 +72,9 @@ def test_a_killed_worker_actor_is_replaced(tmp_path: Path) -> None:
             killed.append(pid)
             os.kill(pid, signal.SIGKILL)
 
-    summary = train(_config(tmp_path, 10000, monitor=monitor))  # long enough to kill one
+    # steps of >= 1 ms: the run outlasts both actors' start and the replacement's,
+    # however fast the machine
+    summary = train(_config(tmp_path, 10000, toy_factory(step_s=0.001), monitor=monitor))
     assert killed and summary.worker_restarts >= 1
     assert summary.global_step == 10000
     _, episodes = _rows(tmp_path / "episodes.csv")

@@ -183,10 +183,9 @@ def test_a_killed_worker_is_replaced_and_the_run_finishes(
     tmp_path: Path, capfd: pytest.CaptureFixture[str]
 ) -> None:
     killer = KillOnce(at_step=500)
+    slow = toy_factory(step_s=0.0005)  # the other worker's 3,500 steps take >= 1.75 s
     summary = train(
-        TrainConfig(
-            env_factory=make_toy_env, agent=AGENT, out_dir=tmp_path, steps=4000, monitor=killer
-        )
+        TrainConfig(env_factory=slow, agent=AGENT, out_dir=tmp_path, steps=4000, monitor=killer)
     )
     assert killer.killed_pid is not None
     assert summary.global_step == 4000 and summary.worker_restarts == 1

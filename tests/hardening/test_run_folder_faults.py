@@ -162,20 +162,27 @@ agent = AgentConfig(hidden_sizes=(32, 32), report_every=500, checkpoint_every=10
 try:
     with _stoppable():  # what `sumo-rl-drive train` runs in
         train(TrainConfig(env_factory=make_toy_env, agent=agent, out_dir=Path(sys.argv[1]),
-                          steps=10**9, workers=1))
+                          steps=10**9, workers=1, backend=sys.argv[2]))
 except KeyboardInterrupt:
     sys.exit(130)
 """
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("sig", [signal.SIGTERM, signal.SIGINT])
-def test_a_background_run_stops_on_kill_and_saves(tmp_path: Path, sig: int) -> None:
+@pytest.mark.parametrize(
+    ("sig", "backend"),
+    [(signal.SIGTERM, "mp"), (signal.SIGINT, "mp"), (signal.SIGTERM, "ray")],
+)
+def test_a_background_run_stops_on_kill_and_saves(tmp_path: Path, sig: int, backend: str) -> None:
+    if backend == "ray":  # ray.init sets SIGTERM's handler: the trainer's must stay
+        pytest.importorskip(
+            "ray", reason="the Ray extra is not installed (pip install -e '.[ray]')"
+        )
     out = tmp_path / "run"
     env = {**os.environ, "PYTHONPATH": os.pathsep.join([str(ROOT / "tests"), *sys.path])}
     with open(tmp_path / "run.log", "w") as log:
         proc = subprocess.Popen(
-            [sys.executable, "-c", TRAIN_IN_THE_BACKGROUND, str(out)], env=env, stderr=log
+            [sys.executable, "-c", TRAIN_IN_THE_BACKGROUND, str(out), backend], env=env, stderr=log
         )
         try:
             deadline = time.monotonic() + 120

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 import pytest
 from helpers import ROOT
@@ -85,6 +87,9 @@ def test_the_circuit_policy_laps_the_held_out_course() -> None:
     edges = ckpt.agent.curvature_preview_m
     assert edges is not None and ckpt.obs_size == OBS_SIZE + len(edges) - 1
     env = policy_env(ckpt, ROOT / "routes" / "circuits" / "test-course.yaml")
+    g = env.geometry
+    s_table, k_table = g.curvature_table()
+    inside: list[float] = []  # the offset toward the inside where the road bends hardest
     try:
         obs, _ = env.reset(seed=1)
         travelled = 0.0
@@ -92,9 +97,14 @@ def test_the_circuit_policy_laps_the_held_out_course() -> None:
             obs, _, terminated, truncated, info = env.step(actor.act(obs))
             assert not (terminated or truncated), info
             travelled += info["speed_kmh"] / 3.6 * env.dt
+            proj = g.project(env.ego.state.x, env.ego.state.y)
+            k = float(np.interp(proj.s, s_table, k_table, period=g.length))
+            if abs(k) > 1 / 20:  # the 15 m hairpin (no other curve is under 40 m)
+                inside.append(math.copysign(proj.d, k))
     finally:
         env.close()
-    assert travelled > env.geometry.length  # more than a lap in 150 s
+    assert travelled > g.length  # more than a lap in 150 s
+    assert inside and max(inside) > 1.0  # takes the hairpin's inside (apex +2.16 m)
 
 
 @pytest.mark.sumo

@@ -19,6 +19,7 @@ between runs, one sequence can put the bare env and A3C in different weather.
 
 from __future__ import annotations
 
+import math
 import os
 import statistics
 import tempfile
@@ -87,7 +88,10 @@ def bench_learner(
         if key.startswith("peak_rss"):
             out[key] = [mb for v in values for mb in v]
             continue
-        out[key] = statistics.median(values)
+        # a figure a round could not measure (NaN: its run ended within one supervision
+        # poll, too short to time) is left out of the median
+        measured = [v for v in values if not (isinstance(v, float) and math.isnan(v))]
+        out[key] = statistics.median(measured) if measured else float("nan")
         if rounds > 1:
             out[f"{key}_rounds"] = values
     return out

@@ -275,7 +275,8 @@ def test_training_improves_the_return(tmp_path: Path) -> None:
 
 
 def test_bench_reports_throughput_and_memory() -> None:
-    figures = bench_learner(make_toy_env, AGENT, steps_per_run=2000, seed=0)
+    slow = toy_factory(step_s=0.0002)  # each run outlasts several supervision polls
+    figures = bench_learner(slow, AGENT, steps_per_run=2000, seed=0)
     for key in (
         "bare_env_steps_per_s",
         "a3c_1_worker_steps_per_s",
@@ -293,11 +294,23 @@ def test_bench_reports_throughput_and_memory() -> None:
 
 
 def test_bench_rounds_report_medians_and_each_round() -> None:
-    figures = bench_learner(make_toy_env, AGENT, steps_per_run=500, seed=0, rounds=3)
+    slow = toy_factory(step_s=0.0002)  # each run outlasts several supervision polls
+    figures = bench_learner(slow, AGENT, steps_per_run=1000, seed=0, rounds=3)
     for key in ("bare_env_steps_per_s", "ratio_1_worker_to_bare", "learner_overhead_ms"):
         rounds = figures[f"{key}_rounds"]
         assert len(rounds) == 3 and figures[key] == sorted(rounds)[1], key
     assert len(figures["peak_rss_mb_2_workers"]) == 6  # every worker process of every round
+
+
+def test_a_round_too_short_to_time_is_left_out_of_the_median(
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    from sumo_rl_drive.a3c import bench
+
+    overheads = iter([0.3, float("nan"), 0.1])
+    monkeypatch.setattr(bench, "_one_round", lambda *args: {"learner_overhead_ms": next(overheads)})
+    figures = bench_learner(make_toy_env, AGENT, steps_per_run=10, seed=0, rounds=3)
+    assert figures["learner_overhead_ms"] == pytest.approx(0.2)  # the median of 0.3 and 0.1
 
 
 def test_workers_csv_has_a_row_per_launch(tmp_path: Path) -> None:

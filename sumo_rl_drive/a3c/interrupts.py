@@ -1,4 +1,5 @@
-"""Ctrl-C held back over a few statements that must happen together."""
+"""Ctrl-C (and a `kill` that stops a run) held back over a few statements that must
+happen together."""
 
 from __future__ import annotations
 
@@ -11,8 +12,10 @@ from types import FrameType
 
 @contextmanager
 def interrupts_deferred() -> Iterator[None]:
-    """Run the block with SIGINT held back: one that arrives meanwhile raises
-    :class:`KeyboardInterrupt` as the block ends. Off the main thread (where Python
+    """Run the block with SIGINT held back, and SIGTERM where a Python handler takes it
+    (``sumo-rl-drive train``'s, which raises :class:`KeyboardInterrupt` as Ctrl-C does):
+    one that arrives meanwhile is handed to its handler as the block ends. SIGTERM's
+    default (the process ends) is left as it is. Off the main thread (where Python
     delivers no signal) the block just runs."""
     if threading.current_thread() is not threading.main_thread():
         yield
@@ -22,10 +25,15 @@ def interrupts_deferred() -> Iterator[None]:
     def hold(signum: int, frame: FrameType | None) -> None:
         caught.append(signum)
 
-    previous = signal.signal(signal.SIGINT, hold)
+    held = {signal.SIGINT: signal.signal(signal.SIGINT, hold)}
+    if callable(signal.getsignal(signal.SIGTERM)):
+        held[signal.SIGTERM] = signal.signal(signal.SIGTERM, hold)
     try:
         yield
     finally:
-        signal.signal(signal.SIGINT, previous)
-        if caught and callable(previous):  # Python's own handler raises KeyboardInterrupt
-            previous(signal.SIGINT, None)
+        for sig, previous in held.items():
+            signal.signal(sig, previous)
+        for signum in dict.fromkeys(caught):  # each once, in the order they came
+            previous = held[signal.Signals(signum)]
+            if callable(previous):  # Python's own SIGINT handler raises KeyboardInterrupt
+                previous(signum, None)

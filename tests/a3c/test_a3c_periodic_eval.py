@@ -8,7 +8,7 @@ from pathlib import Path
 from typing import Any
 
 import pytest
-from helpers import make_toy_env, toy_evaluator
+from helpers import make_toy_env, toy_evaluator, toy_factory
 
 from sumo_rl_drive.a3c.checkpoint import read_checkpoint
 from sumo_rl_drive.a3c.config import AgentConfig
@@ -22,6 +22,10 @@ from sumo_rl_drive.a3c.trainer import TrainConfig, train
 
 pytestmark = pytest.mark.slow
 AGENT = AgentConfig(hidden_sizes=(16,), report_every=500, checkpoint_every=1000)
+# 0.5 ms a step: 1,000 steps on 2 workers take >= 0.25 s, several 50 ms supervision ticks,
+# so an evaluation falls between the schedule's multiples on however fast a machine (CI
+# once ran all 2,500 steps within one tick and logged only the final evaluation)
+SLOW_TOY = toy_factory(step_s=0.0005)
 
 
 def _rows(path: Path) -> list[dict[str, str]]:
@@ -33,7 +37,7 @@ def _config(out: Path, steps: int, resume: bool = False, **kw: Any) -> TrainConf
     evaluation = PeriodicEvaluation(toy_evaluator, every=1000)
     return TrainConfig(
         **kw,
-        env_factory=make_toy_env,
+        env_factory=SLOW_TOY,
         agent=AGENT,
         out_dir=out,
         steps=steps,
@@ -64,8 +68,7 @@ def test_evaluations_and_the_best_snapshot_over_a_resume(tmp_path: Path) -> None
     train(_config(tmp_path, 8000, resume=True))
     more = [int(r["global_step"]) for r in _rows(tmp_path / "evaluations.csv")]
     assert more[: len(steps)] == steps and more[-1] == 8000
-    # the schedule goes on after the resume (a span of ticks: the toy env is fast enough
-    # for 1,000 steps to pass within one 50 ms supervision tick)
+    # the schedule goes on after the resume
     assert any(3000 <= s < 8000 for s in more)
 
 

@@ -67,7 +67,9 @@ def test_a_killed_worker_actor_is_replaced(tmp_path: Path) -> None:
     killed: list[int] = []
 
     def monitor(status: TrainerStatus) -> None:
-        if not killed and status.global_step > 500 and len(status.worker_pids) == 2:
+        # worker 1's pid is known once its first chunk is back; on a slow start, worker 0
+        # may be far on by then: kill only while the rest of the run outlasts a replacement
+        if not killed and 500 < status.global_step < 7000 and 1 in status.worker_pids:
             pid = status.worker_pids[1]
             killed.append(pid)
             os.kill(pid, signal.SIGKILL)

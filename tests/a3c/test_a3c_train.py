@@ -74,7 +74,7 @@ def _check_reports(out: Path, steps: int) -> tuple[list[dict[str, str]], list[di
 def test_two_workers_write_reports_checkpoint_config_and_plots(tmp_path: Path) -> None:
     summary = train(
         TrainConfig(
-            env_factory=make_toy_env,
+            env_factory=toy_factory(step_s=0.0002),  # a run of several supervision ticks
             agent=AGENT,
             out_dir=tmp_path,
             steps=3000,
@@ -276,7 +276,9 @@ def test_training_improves_the_return(tmp_path: Path) -> None:
 
 def test_bench_reports_throughput_and_memory() -> None:
     slow = toy_factory(step_s=0.0002)  # each run outlasts several supervision polls
-    figures = bench_learner(slow, AGENT, steps_per_run=2000, seed=0)
+    # 5,000 steps: the learner's share of the 1-worker run is larger than the one tick
+    # (50 ms) its timing may be off by
+    figures = bench_learner(slow, AGENT, steps_per_run=5000, seed=0)
     for key in (
         "bare_env_steps_per_s",
         "a3c_1_worker_steps_per_s",
@@ -295,7 +297,7 @@ def test_bench_reports_throughput_and_memory() -> None:
 
 def test_bench_rounds_report_medians_and_each_round() -> None:
     slow = toy_factory(step_s=0.0002)  # each run outlasts several supervision polls
-    figures = bench_learner(slow, AGENT, steps_per_run=1000, seed=0, rounds=3)
+    figures = bench_learner(slow, AGENT, steps_per_run=2000, seed=0, rounds=3)
     for key in ("bare_env_steps_per_s", "ratio_1_worker_to_bare", "learner_overhead_ms"):
         rounds = figures[f"{key}_rounds"]
         assert len(rounds) == 3 and figures[key] == sorted(rounds)[1], key
@@ -321,8 +323,10 @@ def test_workers_csv_has_a_row_per_launch(tmp_path: Path) -> None:
             killed.append(status.worker_pids[0])
             os.kill(status.worker_pids[0], signal.SIGKILL)
 
-    train(TrainConfig(env_factory=make_toy_env, agent=AGENT, out_dir=tmp_path, steps=30000,
-                      workers=2, seed=5, monitor=monitor))  # fmt: skip
+    # 0.5 ms a step: after the kill the other worker alone needs >= 3.6 s for the rest,
+    # time for the replacement to start on however fast a machine
+    train(TrainConfig(env_factory=toy_factory(step_s=0.0005), agent=AGENT, out_dir=tmp_path,
+                      steps=8000, workers=2, seed=5, monitor=monitor))  # fmt: skip
     header, rows = _csv(tmp_path / "workers.csv")
     assert header == ["worker", "launch", "node", "pid", "start_wall_s", "end_wall_s", "exit"]
     launches = sorted((r["worker"], r["launch"]) for r in rows)

@@ -105,12 +105,12 @@ except KeyboardInterrupt:
 """
 
 
-@pytest.mark.slow
 def log_text(tmp_path: Path) -> str:
     """The first trainer's stderr (its last 2,000 characters)."""
     return (tmp_path / "first.log").read_text()[-2000:]
 
 
+@pytest.mark.slow
 def test_two_trainers_on_one_fresh_folder(tmp_path: Path) -> None:
     out = tmp_path / "run"
     env = {**os.environ, "PYTHONPATH": os.pathsep.join([str(ROOT / "tests"), *sys.path])}
@@ -185,7 +185,7 @@ def test_a_background_run_stops_on_kill_and_saves(tmp_path: Path, sig: int, back
             [sys.executable, "-c", TRAIN_IN_THE_BACKGROUND, str(out), backend], env=env, stderr=log
         )
         try:
-            deadline = time.monotonic() + 120
+            deadline = time.monotonic() + 300  # torch, a local Ray, the first chunk
             episodes = out / output_files.EPISODES
             while not episodes.exists() or len(episodes.read_text().splitlines()) < 3:
                 assert proc.poll() is None, (tmp_path / "run.log").read_text()

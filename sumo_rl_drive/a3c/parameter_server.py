@@ -21,6 +21,7 @@ import torch
 from sumo_rl_drive.a3c.checkpoint import all_finite, load_models_state, models_state
 from sumo_rl_drive.a3c.config import AgentConfig
 from sumo_rl_drive.a3c.flat_params import flat_copy, flat_grads, flat_view
+from sumo_rl_drive.a3c.node_exchange import ExchangeBuffers, ExchangeSizes, open_exchange
 from sumo_rl_drive.a3c.shared_models import build_shared_models
 from sumo_rl_drive.a3c.update import set_learner_numerics
 
@@ -51,6 +52,10 @@ class ParameterServer:
         self.models = build_shared_models(agent, obs_size, action_size, seed=0)
         load_models_state(self.models, state)
         self.step, self.budget = global_step, budget
+        self.obs_size, self.t_max = obs_size, agent.t_max
+        self._exchanges: dict[str, ExchangeBuffers] = {}  # by key (the file's path)
+        self._exchange_of: dict[int, str] = {}  # worker slot -> its launch's key
+        self._turns: dict[str, int] = {}  # key -> the weight buffer written next
 
     def reserve(self, n: int) -> tuple[int, int]:
         """``(first, count)``: global steps ``first .. first + count - 1`` (1-based) are
@@ -93,6 +98,50 @@ class ParameterServer:
         """:meth:`apply` and :meth:`reserve` in one call, in the wire format of
         :func:`flatten_grads` / :func:`load_flat`: the worker's rollout in, the new weights
         and its next block of ``reserve`` global steps out."""
+        self._apply_flat(grads, obs)
+        return self.flat_weights(), *self.reserve(reserve)
+
+    def node_id(self) -> str:
+        """The Ray node this server runs on ("" outside Ray): a worker on the same node
+        exchanges through shared memory (:meth:`attach`)."""
+        try:
+            import ray
+        except ImportError:
+            return ""
+        return str(ray.get_runtime_context().get_node_id()) if ray.is_initialized() else ""
+
+    def attach(self, worker: int, path: str) -> None:
+        """Map the exchange file (:mod:`~sumo_rl_drive.a3c.node_exchange`) of worker slot
+        ``worker``'s launch; ``path`` is its key in :meth:`push_exchange`. The slot's
+        earlier launch's buffers are let go (a call still queued from it fails)."""
+        earlier = self._exchange_of.pop(worker, None)
+        if earlier is not None:
+            del self._exchanges[earlier], self._turns[earlier]
+        self._exchanges[path] = open_exchange(path, self.exchange_sizes())
+        self._exchange_of[worker], self._turns[path] = path, 0
+
+    def push_exchange(
+        self, key: str, has_grads: bool, n_obs: int, reserve: int
+    ) -> tuple[int, int, int]:
+        """:meth:`push_flat` through the exchange buffers attached as ``key``: the
+        gradients (if ``has_grads``) and the rollout's ``n_obs`` observations read from
+        them, the new weights written to their weight buffers in turn. Returns ``(buffer,
+        first, count)``: the weight buffer that holds them, and the steps as
+        :meth:`reserve`."""
+        ex = self._exchanges[key]
+        obs = ex.obs[: n_obs * self.obs_size].reshape(n_obs, self.obs_size)
+        self._apply_flat(ex.grads if has_grads else None, obs)
+        turn = self._turns[key]
+        self._turns[key] = 1 - turn
+        self._write_weights(ex.params[turn], ex.buffers[turn])
+        ex.done[0] += 1
+        return turn, *self.reserve(reserve)
+
+    def exchange_sizes(self) -> ExchangeSizes:
+        """What a worker's exchange file must hold room for."""
+        return ExchangeSizes(*self._flat_sizes(), obs_len=self.t_max * self.obs_size)
+
+    def _apply_flat(self, grads: np.ndarray | None, obs: np.ndarray) -> None:
         m = self.models
         actor_grads = critic_grads = None
         if grads is not None:
@@ -100,19 +149,36 @@ class ParameterServer:
             flat = torch.from_numpy(grads)
             actor_grads, critic_grads = flat[:n_actor], flat[n_actor:]
         self.apply(actor_grads, critic_grads, torch.from_numpy(obs))
-        return self.flat_weights(), *self.reserve(reserve)
+
+    def _flat_sizes(self) -> tuple[int, int]:
+        nets = (self.models.actor, self.models.critic)
+        return (
+            sum(p.numel() for net in nets for p in net.parameters()),
+            sum(b.numel() for net in nets for b in net.buffers()),
+        )
 
     def flat_weights(self) -> FlatWeights:
         """Every parameter of both networks in one float32 array, every buffer (the
         observation statistics) in one float64 array."""
+        n_params, n_buffers = self._flat_sizes()
+        weights = np.empty(n_params, dtype=np.float32), np.empty(n_buffers, dtype=np.float64)
+        self._write_weights(*weights)
+        return weights
+
+    @torch.no_grad()
+    def _write_weights(self, params_out: np.ndarray, buffers_out: np.ndarray) -> None:
+        """Both networks' parameters and buffers into the flat arrays given."""
         m = self.models
-        nets = (m.actor, m.critic)
-        params = [flat_copy(list(net.parameters())) for net in nets]
-        buffers = [b.detach().reshape(-1).double() for net in nets for b in net.buffers()]
-        return (
-            torch.cat(params).detach().numpy(),
-            torch.cat(buffers).numpy() if buffers else np.zeros(0),
-        )
+        params, buffers = torch.from_numpy(params_out), torch.from_numpy(buffers_out)
+        i = j = 0
+        for net in (m.actor, m.critic):
+            net_params = list(net.parameters())
+            size = sum(p.numel() for p in net_params)
+            params[i : i + size].copy_(flat_copy(net_params))
+            i += size
+            for b in net.buffers():
+                buffers[j : j + b.numel()].copy_(b.reshape(-1))
+                j += b.numel()
 
     def finite(self) -> bool:
         """Whether every weight is finite."""
@@ -141,13 +207,21 @@ def _set_grads(net: torch.nn.Module, grads: Grads) -> None:
         p.grad = None if g is None else g.detach().clone()
 
 
-def flatten_grads(actor: torch.nn.Module, critic: torch.nn.Module) -> np.ndarray:
-    """Both networks' gradients in one float32 array (zeros where a parameter has none)."""
-    per_net = [
-        flat_copy([p.grad if p.grad is not None else torch.zeros_like(p) for p in net.parameters()])
-        for net in (actor, critic)
-    ]
-    return torch.cat(per_net).detach().numpy()
+def flatten_grads(
+    actor: torch.nn.Module, critic: torch.nn.Module, out: np.ndarray | None = None
+) -> np.ndarray:
+    """Both networks' gradients in one float32 array (zeros where a parameter has none):
+    written into ``out`` if given (an exchange buffer), else into a new array."""
+    nets = (actor, critic)
+    if out is None:
+        out = np.empty(sum(p.numel() for net in nets for p in net.parameters()), np.float32)
+    target, start = torch.from_numpy(out), 0
+    for net in nets:
+        flat = flat_copy([p.grad if p.grad is not None else torch.zeros_like(p)
+                          for p in net.parameters()])  # fmt: skip
+        target[start : start + flat.numel()].copy_(flat)
+        start += flat.numel()
+    return out
 
 
 @torch.no_grad()

@@ -38,6 +38,12 @@ from sumo_rl_drive.a3c.messages import (
     WorkerStarted,
 )
 from sumo_rl_drive.a3c.networks import Actor, Critic
+from sumo_rl_drive.a3c.node_exchange import (
+    ExchangeBuffers,
+    ExchangeSizes,
+    create_exchange,
+    remove_exchange,
+)
 from sumo_rl_drive.a3c.parameter_server import (
     FlatWeights,
     ParameterServer,
@@ -58,6 +64,13 @@ from sumo_rl_drive.a3c.worker import (
 from sumo_rl_drive.errors import ConfigError, TrainingError
 
 CHUNK_S = 1.0  # a worker's ``run`` call lasts about this long [s]
+# run calls queued on each worker: the next chunk starts the moment one returns, not when
+# the trainer's next poll (up to 50 ms later) has taken its result
+CHUNKS_QUEUED = 2
+# a worker keeps up to this many blocks of t_max step numbers in hand, so a rollout's
+# steps are there when it starts and it never waits on the server's answer for them (with
+# one block, a rollout that used all its steps waited a round trip before the next)
+STEPS_AHEAD = 2
 
 
 def import_ray() -> Any:
@@ -141,43 +154,85 @@ def disconnect() -> None:
 class RayLink:
     """:class:`~sumo_rl_drive.a3c.worker.LearnerLink` to a parameter-server actor: one
     call per rollout (its gradients and observations in, the new weights and the next
-    block of global steps out), flat arrays on the wire.
+    block of global steps out), flat arrays on the wire; on the server's node the
+    gradients and weights go through shared memory instead (:meth:`_open_exchange`).
 
     The call does not block the worker: the next rollout starts on the new weights if
     they are back when it starts, else on the weights it has (at most one update old, as
-    a Hogwild worker's can be); a worker waits only for step numbers, and for its last
-    update before it sends the next. Weights that arrive during a rollout (with the step
+    a Hogwild worker's can be); a worker waits only for its last update before it sends
+    the next (and for step numbers, which it reserves ahead, :data:`STEPS_AHEAD`). Weights that arrive during a rollout (with the step
     numbers it waited for) are held until the next :meth:`pull`: a rollout acts on, and
     its gradients are computed on, the one set of weights it started with, as in A3C.
     """
 
-    def __init__(self, server: Any, block: int) -> None:
-        self.server, self.block = server, block
+    def __init__(self, server: Any, block: int, worker: int = 0) -> None:
+        self.server, self.block, self.worker = server, block, worker
         self.steps: list[int] = []  # reserved, not yet used global steps
         self.pending: Any = None  # the last push_flat call, until its result is taken
         self.asked = False  # whether that call reserves steps
         self.outbox: list[Message] = []
         self.budget_left = True
         self.held: FlatWeights | None = None  # weights that came back during a rollout
+        self.exchange: ExchangeBuffers | None = None  # on the server's node: shared memory
+        self.exchange_key = ""
+        self.pushes = 0  # calls sent through the exchange
+        self._first = True
 
     def pull(self, actor: Actor, critic: Critic) -> None:
         ray = import_ray()
-        if self.pending is None and not self.steps and self.budget_left:  # the first rollout
+        if self._first:  # the first rollout
+            self._first = False
+            self._open_exchange(actor, critic)
             self.held = ray.get(self.server.flat_weights.remote())
-        elif self.pending is not None:
-            ready, _ = ray.wait([self.pending], timeout=0)
-            if ready:
-                self._collect()
+        elif self.pending is not None and self._answered():
+            self._collect()
         if self.held is not None:
             load_flat(actor, critic, self.held)
             self.held = None
 
+    def _answered(self) -> bool:
+        """Whether the pending call is back (non-blocking); through an exchange, its done
+        count says so for the price of reading it (``ray.wait`` costs a millisecond on
+        two busy cores)."""
+        if self.exchange is not None:
+            return int(self.exchange.done[0]) >= self.pushes
+        ready, _ = import_ray().wait([self.pending], timeout=0)
+        return bool(ready)
+
+    def _open_exchange(self, actor: Actor, critic: Critic) -> None:
+        """On the parameter server's node, hand gradients and weights over through shared
+        memory (:mod:`~sumo_rl_drive.a3c.node_exchange`); elsewhere, or where no such
+        file can be made, through the object store."""
+        ray = import_ray()
+        here = ray.get_runtime_context().get_node_id() if ray.is_initialized() else None
+        if not here or ray.get(self.server.node_id.remote()) != here:
+            return
+        nets = (actor, critic)
+        sizes = ExchangeSizes(
+            sum(p.numel() for net in nets for p in net.parameters()),
+            sum(b.numel() for net in nets for b in net.buffers()),
+            self.block * actor.obs_size,
+        )
+        made = create_exchange(sizes)
+        if made is None:
+            return
+        path, buffers = made
+        try:
+            ray.get(self.server.attach.remote(self.worker, path))
+        finally:
+            remove_exchange(path)  # both have it mapped: no file is left behind
+        self.exchange, self.exchange_key = buffers, path
+
     def _collect(self) -> None:
         """Take the pending call's result: hold its weights for the next pull, keep its
         steps."""
-        weights, first, count = import_ray().get(self.pending)
+        result = import_ray().get(self.pending)
         self.pending = None
-        self.held = weights
+        if self.exchange is not None:
+            turn, first, count = result
+            self.held = self.exchange.params[turn], self.exchange.buffers[turn]
+        else:
+            self.held, first, count = result
         if self.asked:
             self.steps = list(range(first + count - 1, first - 1, -1)) + self.steps
             self.budget_left = count > 0
@@ -186,19 +241,30 @@ class RayLink:
         if not self.steps and self.pending is not None and self.asked:
             self._collect()  # its block of steps is what this rollout needs
         if not self.steps and self.budget_left:
-            first, count = import_ray().get(self.server.reserve.remote(self.block))
+            ask = STEPS_AHEAD * self.block
+            first, count = import_ray().get(self.server.reserve.remote(ask))
             self.steps = list(range(first + count - 1, first - 1, -1))  # popped in order
             self.budget_left = count > 0
         return self.steps.pop() if self.steps else None
 
     def push(self, rollout: Rollout, actor: Actor, critic: Critic, agent: AgentConfig) -> Any:
         stats: UpdateStats = rollout_gradients(*rollout, actor, critic, agent)
-        grads = None if math.isnan(stats.policy_loss) else flatten_grads(actor, critic)
         if self.pending is not None:
-            self._collect()  # one update in flight per worker
-        self.asked = self.budget_left and len(self.steps) < self.block
+            self._collect()  # one update in flight per worker (and its buffers read)
+        self.asked = self.budget_left and len(self.steps) < STEPS_AHEAD * self.block
         ask = self.block if self.asked else 0
-        self.pending = self.server.push_flat.remote(grads, rollout.obs.numpy(), ask)
+        finite = not math.isnan(stats.policy_loss)
+        obs = rollout.obs.numpy()
+        if self.exchange is not None:
+            if finite:
+                flatten_grads(actor, critic, self.exchange.grads)
+            self.exchange.obs[: obs.size] = obs.reshape(-1)
+            n = len(obs)
+            self.pending = self.server.push_exchange.remote(self.exchange_key, finite, n, ask)
+            self.pushes += 1
+        else:
+            grads = flatten_grads(actor, critic) if finite else None
+            self.pending = self.server.push_flat.remote(grads, obs, ask)
         return stats
 
     def flush(self) -> None:
@@ -216,8 +282,9 @@ class WorkerActor:
     def __init__(self, spec: WorkerSpec, server: Any) -> None:
         set_learner_numerics()
         self.spec = spec
-        self.link = RayLink(server, spec.agent.t_max)
+        self.link = RayLink(server, spec.agent.t_max, spec.slot)
         self.loop = RolloutLoop(spec, self.link)
+        self.finished = False  # the loop ended (budget spent, or failed): closed
 
     def where(self) -> tuple[str, int]:
         """(node, pid): the Ray node id (the host name outside a cluster) and the process."""
@@ -229,6 +296,8 @@ class WorkerActor:
         """Rollouts for about ``seconds``; the messages since the last call, whether
         the budget has steps left (if not, the loop is closed and a :class:`WorkerExit`
         is the last message), and :meth:`where` it runs."""
+        if self.finished:  # a chunk queued behind the one that ended the loop
+            return [], False, self.where()
         deadline = time.monotonic() + seconds
         try:
             going = True
@@ -238,10 +307,12 @@ class WorkerActor:
             error = f"{type(exc).__name__}: {exc}".splitlines()[0]
             fatal = isinstance(exc, SourceChangedError | EnvContractError)
             self.link.outbox.append(WorkerFailed(self.spec.slot, error, fatal))
+            self.finished = True
             self.loop.env.close()
             out, self.link.outbox = self.link.outbox, []
             return out, False, self.where()
         if not going:
+            self.finished = True
             self.link.flush()
             self.loop.env.close()
             self.link.outbox.append(WorkerExit(self.spec.slot, peak_rss_kb()))
@@ -295,7 +366,8 @@ class RayBackend:
         self._actors[slot] = actor
         self._where[slot] = ("", 0)
         self._launch_of[slot] = launch
-        self._calls[actor.run.remote(CHUNK_S)] = slot  # says where it runs when it returns
+        for _ in range(CHUNKS_QUEUED):  # the first says where it runs when it returns
+            self._calls[actor.run.remote(CHUNK_S)] = slot
 
     def start_all(self, workers: int) -> None:
         for slot in range(workers):
@@ -313,7 +385,10 @@ class RayBackend:
         if not self._calls:
             return out
         ready, _ = ray.wait(list(self._calls), num_returns=len(self._calls), timeout=0)
-        for ref in ready:
+        order = {ref: i for i, ref in enumerate(self._calls)}  # a slot's chunks in turn
+        for ref in sorted(ready, key=order.__getitem__):
+            if ref not in self._calls:  # its actor was dropped since
+                continue
             slot = self._calls.pop(ref)
             try:
                 messages, going, where = ray.get(ref)
@@ -332,11 +407,15 @@ class RayBackend:
                 self._replace(slot, failed.error, already_dropped=True)
             elif going and not self._stopping:
                 self._calls[self._actors[slot].run.remote(CHUNK_S)] = slot
+            elif going and slot in self._calls.values():
+                pass  # stopping: the chunk queued behind this one still reports
             else:
                 self._drop(slot, "stopped" if going else "ok")
         return out
 
     def _drop(self, slot: int, exit_: str) -> None:
+        for ref in [r for r, s in self._calls.items() if s == slot]:  # its queued chunk
+            del self._calls[ref]
         actor = self._actors.pop(slot, None)
         if actor is not None:
             self.ray.kill(actor)

@@ -43,6 +43,8 @@ def _config(out: Path, steps: int, env_factory: Any = make_toy_env, **kw: object
 def test_a_ray_run_writes_the_mp_run_folder_and_resumes_on_mp(tmp_path: Path) -> None:
     summary = train(_config(tmp_path, 2000))
     assert summary.global_step == 2000
+    # the workers exchanged through shared memory on this node, and left no file there
+    assert not list(Path("/dev/shm").glob("sumo-rl-drive-exchange-*"))
     header, episodes = _rows(tmp_path / "episodes.csv")
     assert header == list(EPISODE_COLUMNS)
     assert [int(r["episode"]) for r in episodes] == list(range(1, len(episodes) + 1))

@@ -27,6 +27,10 @@ class _Future:
 
 class _FakeRay:
     @staticmethod
+    def is_initialized() -> bool:  # no node: the object-store path
+        return False
+
+    @staticmethod
     def get(future: _Future) -> Any:
         return future.value
 

@@ -1,0 +1,117 @@
+"""Node-local buffers between a Ray worker and the parameter server, in shared memory.
+
+On the parameter server's node a worker hands its gradients over, and takes the new
+weights back, through one file in ``/dev/shm`` that both processes map, instead of
+through Ray's object store: each rollout's call then carries only the observations and
+the step numbers. (With the paper's nets that is 2.2 MB each way per rollout, and on two
+cores the object store's copies and bookkeeping took about a third of the CPU.)
+
+The file holds the gradient buffer and two weight buffers, written in turn, so weights a
+worker holds for its next rollout are never overwritten by the update it sends meanwhile
+(one update in flight per worker, :class:`~sumo_rl_drive.a3c.ray_backend.RayLink`). The
+worker creates the file, the parameter server maps it, then the worker unlinks it: the
+memory lives as long as either mapping and no file is left behind, whatever ends them.
+The rollout's observations go the same way, so a call's arguments and result are a few
+numbers (Ray's per-call cost grows with numpy arguments).
+Nothing here imports Ray.
+"""
+
+from __future__ import annotations
+
+import os
+import tempfile
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+SHM_DIR = Path("/dev/shm")
+_PREFIX = "sumo-rl-drive-exchange-"
+
+
+@dataclass(frozen=True)
+class ExchangeSizes:
+    """What an exchange file holds room for: both networks' parameters and buffers, and a
+    rollout's observations (``t_max`` rows of ``obs_size``)."""
+
+    n_params: int
+    n_buffers: int
+    obs_len: int  # t_max * obs_size
+
+    def parts(self) -> list[tuple[str, type, int]]:
+        """(name, dtype, count) in file order: float64 and int64 first, so every view
+        stays aligned."""
+        return [
+            ("buffers0", np.float64, self.n_buffers), ("buffers1", np.float64, self.n_buffers),
+            ("done", np.int64, 1), ("grads", np.float32, self.n_params),
+            ("params0", np.float32, self.n_params), ("params1", np.float32, self.n_params),
+            ("obs", np.float32, self.obs_len),
+        ]  # fmt: skip
+
+    def bytes(self) -> int:
+        return sum(np.dtype(dtype).itemsize * n for _, dtype, n in self.parts())
+
+
+@dataclass(frozen=True)
+class ExchangeBuffers:
+    """Views of one exchange file: both networks' parameters (float32) and buffers
+    (float64) flat, actor first, in the wire format of
+    :data:`~sumo_rl_drive.a3c.parameter_server.FlatWeights`."""
+
+    grads: np.ndarray  # float32 (n_params,): the worker's last rollout's gradients
+    obs: np.ndarray  # float32 (obs_len,): that rollout's observations, row after row
+    params: tuple[np.ndarray, np.ndarray]  # float32 (n_params,) each: weights, in turn
+    buffers: tuple[np.ndarray, np.ndarray]  # float64 (n_buffers,) each, with params
+    # updates the server has finished through this file: a worker reads it as a hint
+    # that its call is back (the call's result, taken from Ray, is what it relies on)
+    done: np.ndarray  # int64 (1,)
+
+
+def _views(path: str | Path, sizes: ExchangeSizes) -> ExchangeBuffers:
+    mem = np.memmap(path, dtype=np.uint8, mode="r+", shape=(sizes.bytes(),))
+    views: dict[str, np.ndarray] = {}
+    offset = 0
+    for name, dtype, n in sizes.parts():
+        end = offset + np.dtype(dtype).itemsize * n
+        views[name] = mem[offset:end].view(dtype)
+        offset = end
+    return ExchangeBuffers(
+        grads=views["grads"], obs=views["obs"], done=views["done"],
+        params=(views["params0"], views["params1"]),
+        buffers=(views["buffers0"], views["buffers1"]),
+    )  # fmt: skip
+
+
+def create_exchange(
+    sizes: ExchangeSizes, directory: Path = SHM_DIR
+) -> tuple[str, ExchangeBuffers] | None:
+    """A new exchange file in ``directory`` and its views; ``None`` where no shared-memory
+    file can be made (no ``/dev/shm``, full, read-only): the caller uses the object store."""
+    try:
+        fd, path = tempfile.mkstemp(prefix=_PREFIX, dir=directory)
+    except OSError:
+        return None
+    try:
+        os.ftruncate(fd, sizes.bytes())
+        return path, _views(path, sizes)
+    except (OSError, ValueError):
+        os.unlink(path)
+        return None
+    finally:
+        os.close(fd)
+
+
+def open_exchange(path: str | Path, sizes: ExchangeSizes) -> ExchangeBuffers:
+    """Map the exchange file a worker made (its sizes must be this learner's)."""
+    size = os.path.getsize(path)
+    if size != sizes.bytes():
+        raise ValueError(f"exchange file {path}: {size} bytes, the learner needs {sizes.bytes()}")
+    return _views(path, sizes)
+
+
+def remove_exchange(path: str | Path) -> None:
+    """Unlink the file once both sides have mapped it (the mappings stay valid)."""
+    try:
+        os.unlink(path)
+    except FileNotFoundError:
+        pass

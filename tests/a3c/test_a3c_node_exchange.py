@@ -1,0 +1,194 @@
+"""The node-local exchange between a Ray worker and the parameter server, without Ray:
+the file's two mappings share memory and outlive the file, an update through it equals
+one through the object store's wire format, and the link takes it only on the server's
+node."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pytest
+import torch
+
+from sumo_rl_drive.a3c import ray_backend
+from sumo_rl_drive.a3c.checkpoint import models_state
+from sumo_rl_drive.a3c.config import AgentConfig
+from sumo_rl_drive.a3c.networks import build_models
+from sumo_rl_drive.a3c.node_exchange import (
+    ExchangeSizes,
+    create_exchange,
+    open_exchange,
+    remove_exchange,
+)
+from sumo_rl_drive.a3c.parameter_server import ParameterServer, flatten_grads
+from sumo_rl_drive.a3c.ray_backend import RayLink
+from sumo_rl_drive.a3c.shared_models import build_shared_models
+from sumo_rl_drive.a3c.update import rollout_gradients
+from sumo_rl_drive.a3c.worker import Rollout
+
+AGENT = AgentConfig(hidden_sizes=(8,), t_max=4, obs_normalization=True)
+OBS, ACT = 3, 2
+SIZES = ExchangeSizes(n_params=7, n_buffers=3, obs_len=8)
+
+
+def test_both_mappings_share_memory_and_outlive_the_file(tmp_path: Path) -> None:
+    made = create_exchange(SIZES, directory=tmp_path)
+    assert made is not None
+    path, worker_side = made
+    server_side = open_exchange(path, SIZES)
+    remove_exchange(path)
+    assert not Path(path).exists()  # nothing left behind, the memory still mapped
+    worker_side.grads[:] = np.arange(7)
+    worker_side.obs[:] = 0.5
+    server_side.params[1][:] = 2.0
+    server_side.buffers[0][:] = 3.0
+    server_side.done[0] += 1
+    assert server_side.grads.tolist() == list(range(7)) and server_side.obs.tolist() == [0.5] * 8
+    assert worker_side.params[1].tolist() == [2.0] * 7 and worker_side.params[0].tolist() == [0] * 7
+    assert worker_side.buffers[0].dtype == np.float64 and worker_side.buffers[0].tolist() == [3.0] * 3
+    assert int(worker_side.done[0]) == 1
+
+
+def test_a_file_of_other_nets_and_no_shared_memory_are_told(tmp_path: Path) -> None:
+    made = create_exchange(SIZES, directory=tmp_path)
+    assert made is not None
+    with pytest.raises(ValueError, match="the learner needs"):
+        open_exchange(made[0], ExchangeSizes(8, 3, 8))
+    assert create_exchange(SIZES, directory=tmp_path / "missing") is None  # object store
+
+
+def _rollout(seed: int, n: int = 4) -> Rollout:
+    g = torch.Generator().manual_seed(seed)
+    return Rollout(torch.randn(n, OBS, generator=g), torch.randn(n, ACT, generator=g),
+                   torch.rand(n, generator=g).tolist(), 0.3)  # fmt: skip
+
+
+def test_an_update_through_the_exchange_equals_one_on_the_wire(tmp_path: Path) -> None:
+    start = models_state(build_shared_models(AGENT, OBS, ACT, seed=0))
+    by_wire = ParameterServer(AGENT, OBS, ACT, start, 0, 100)
+    by_exchange = ParameterServer(AGENT, OBS, ACT, start, 0, 100)
+    made = create_exchange(by_exchange.exchange_sizes(), directory=tmp_path)
+    assert made is not None
+    path, ex = made
+    by_exchange.attach(0, path)
+    actor, critic = build_models(OBS, ACT, AGENT)
+    for k, n in enumerate((4, 2, 4)):  # a short rollout too: an episode's end
+        rollout = _rollout(k, n)
+        rollout_gradients(*rollout, actor, critic, AGENT)
+        weights, *steps = by_wire.push_flat(flatten_grads(actor, critic), rollout.obs.numpy(), 4)
+        flatten_grads(actor, critic, ex.grads)
+        ex.obs[: rollout.obs.numel()] = rollout.obs.numpy().reshape(-1)
+        turn, *exchange_steps = by_exchange.push_exchange(path, True, n, 4)
+        assert turn == k % 2 and int(ex.done[0]) == k + 1  # weight buffers in turn
+        assert exchange_steps == steps
+        assert np.array_equal(ex.params[turn], weights[0])
+        assert np.array_equal(ex.buffers[turn], weights[1])  # the observation statistics
+    a, b = by_wire.state(), by_exchange.state()
+    for key in ("actor", "critic"):
+        for name, t in a[key].items():
+            assert torch.equal(t, b[key][name]), f"{key}.{name}"
+
+
+def test_a_relaunched_worker_replaces_its_slots_exchange(tmp_path: Path) -> None:
+    server = ParameterServer(AGENT, OBS, ACT, models_state(build_shared_models(AGENT, OBS, ACT, 0)),
+                             0, 100)  # fmt: skip
+    first, second = (create_exchange(server.exchange_sizes(), directory=tmp_path) for _ in "ab")
+    assert first is not None and second is not None
+    server.attach(1, first[0])
+    server.attach(1, second[0])  # the slot's next launch
+    assert server.push_exchange(second[0], False, 0, 4)[0] == 0
+    with pytest.raises(KeyError):  # a call still queued from the dead launch
+        server.push_exchange(first[0], False, 0, 4)
+
+
+class _Ref:
+    def __init__(self, value: Any) -> None:
+        self.value = value
+
+
+class _Context:
+    def __init__(self, node: str) -> None:
+        self.node = node
+
+    def get_node_id(self) -> str:
+        return self.node
+
+
+class _Method:
+    def __init__(self, fn: Any) -> None:
+        self.fn = fn
+        self.calls: list[tuple[Any, ...]] = []
+
+    def remote(self, *args: Any) -> _Ref:
+        self.calls.append(args)
+        return _Ref(self.fn(*args))
+
+
+class _Server:
+    """A parameter server called as an actor (run at once), on node ``server_node``."""
+
+    def __init__(self, server: ParameterServer, server_node: str) -> None:
+        for name in ("flat_weights", "reserve", "push_flat", "attach", "push_exchange"):
+            setattr(self, name, _Method(getattr(server, name)))
+        self.node_id = _Method(lambda: server_node)
+
+
+def _fake_ray(node: str) -> Any:
+    class FakeRay:
+        @staticmethod
+        def is_initialized() -> bool:
+            return True
+
+        @staticmethod
+        def get_runtime_context() -> _Context:
+            return _Context(node)
+
+        @staticmethod
+        def get(ref: _Ref) -> Any:
+            return ref.value
+
+        @staticmethod
+        def wait(refs: list[_Ref], timeout: float = 0.0) -> tuple[list[_Ref], list[_Ref]]:
+            return refs, []
+
+    return FakeRay
+
+
+@pytest.mark.parametrize("worker_node", ["node-a", "node-b"])
+def test_the_link_takes_the_exchange_on_the_servers_node_only(
+    worker_node: str, monkeypatch: pytest.MonkeyPatch, tmp_path: Path
+) -> None:
+    monkeypatch.setattr(ray_backend, "import_ray", lambda: _fake_ray(worker_node))
+    made: list[str] = []
+
+    def create_here(sizes: ExchangeSizes) -> Any:
+        out = create_exchange(sizes, directory=tmp_path)
+        made.append(out[0] if out else "")
+        return out
+
+    monkeypatch.setattr(ray_backend, "create_exchange", create_here)
+    start = models_state(build_shared_models(AGENT, OBS, ACT, seed=0))
+    server = ParameterServer(AGENT, OBS, ACT, start, 0, 100)
+    reference = ParameterServer(AGENT, OBS, ACT, start, 0, 100)
+    remote = _Server(server, "node-a")
+    link = RayLink(remote, block=AGENT.t_max, worker=0)
+    actor, critic = build_models(OBS, ACT, AGENT)
+    same_node = worker_node == "node-a"
+    for k in range(3):
+        link.pull(actor, critic)
+        assert link.reserve() is not None
+        rollout = _rollout(k)
+        link.push(rollout, actor, critic, AGENT)
+        reference.push_flat(flatten_grads(actor, critic), rollout.obs.numpy(), 0)
+    link.pull(actor, critic)  # the last update's weights
+    wanted = reference.flat_weights()[0]
+    got = torch.cat([p.detach().reshape(-1) for net in (actor, critic) for p in net.parameters()])
+    assert np.array_equal(got.numpy(), wanted)
+    assert bool(made) == same_node and not any(Path(p).exists() for p in made if p)
+    exchange_calls = remote.push_exchange.calls  # type: ignore[attr-defined]
+    wire_calls = remote.push_flat.calls  # type: ignore[attr-defined]
+    assert (len(exchange_calls), len(wire_calls)) == ((3, 0) if same_node else (0, 3))
+    for args in exchange_calls:  # a few numbers, no array on Ray's wire
+        assert not any(isinstance(a, np.ndarray) for a in args)

@@ -92,7 +92,9 @@ def create_exchange(
     except OSError:
         return None
     try:
-        os.ftruncate(fd, sizes.bytes())
+        # the pages reserved now: a full tmpfs fails here (ENOSPC), not later as a
+        # SIGBUS on writing to the mapping
+        os.posix_fallocate(fd, 0, sizes.bytes())
         return path, _views(path, sizes)
     except (OSError, ValueError):
         os.unlink(path)

@@ -160,15 +160,15 @@ class RayLink:
     The call does not block the worker: the next rollout starts on the new weights if
     they are back when it starts, else on the weights it has (at most one update old, as
     a Hogwild worker's can be); a worker waits only for its last update before it sends
-    the next (and for step numbers, which it reserves ahead, :data:`STEPS_AHEAD`). Weights that arrive during a rollout (with the step
-    numbers it waited for) are held until the next :meth:`pull`: a rollout acts on, and
-    its gradients are computed on, the one set of weights it started with, as in A3C.
+    the next (step numbers it reserves ahead, :data:`STEPS_AHEAD`). Weights that arrive
+    during a rollout are held until the next :meth:`pull`: a rollout acts on, and its
+    gradients are computed on, the one set of weights it started with, as in A3C.
     """
 
     def __init__(self, server: Any, block: int, worker: int = 0) -> None:
         self.server, self.block, self.worker = server, block, worker
         self.steps: list[int] = []  # reserved, not yet used global steps
-        self.pending: Any = None  # the last push_flat call, until its result is taken
+        self.pending: Any = None  # the last push call, until its result is taken
         self.asked = False  # whether that call reserves steps
         self.outbox: list[Message] = []
         self.budget_left = True

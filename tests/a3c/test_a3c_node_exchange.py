@@ -47,7 +47,9 @@ def test_both_mappings_share_memory_and_outlive_the_file(tmp_path: Path) -> None
     server_side.done[0] += 1
     assert server_side.grads.tolist() == list(range(7)) and server_side.obs.tolist() == [0.5] * 8
     assert worker_side.params[1].tolist() == [2.0] * 7 and worker_side.params[0].tolist() == [0] * 7
-    assert worker_side.buffers[0].dtype == np.float64 and worker_side.buffers[0].tolist() == [3.0] * 3
+    assert (
+        worker_side.buffers[0].dtype == np.float64 and worker_side.buffers[0].tolist() == [3.0] * 3
+    )
     assert int(worker_side.done[0]) == 1
 
 

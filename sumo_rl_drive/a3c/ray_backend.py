@@ -343,12 +343,16 @@ class RayBackend:
         connect(address, workers)
         self._spec, self._run_seed, self._shared = spec, run_seed, shared
         self.launches, self.restarts, self._max_restarts = launches, 0, max_restarts
-        server_cls = ray.remote(num_cpus=0)(ParameterServer)
+        # no task events (the dashboard's and state API's record of every call): they
+        # cost each of the ~200 calls a second a share of its CPU on both sides
+        server_cls = ray.remote(num_cpus=0, enable_task_events=False)(ParameterServer)
         self.server = server_cls.remote(
             spec.agent, spec.obs_size, spec.action_size, models_state(shared), global_step,
             spec.step_budget,
         )  # fmt: skip
-        self._actor_cls = ray.remote(num_cpus=1, max_restarts=0)(WorkerActor)
+        self._actor_cls = ray.remote(num_cpus=1, max_restarts=0, enable_task_events=False)(
+            WorkerActor
+        )
         self._actors: dict[int, Any] = {}
         self._calls: dict[Any, int] = {}  # pending run() call -> slot
         self._where: dict[int, tuple[str, int]] = {}

@@ -180,8 +180,9 @@ def compare_runs(run_dirs: list[Path], out: Path, bin_steps: int = 50_000) -> pd
     table = pd.DataFrame(curves)
     table.index.name = "global_step"
     fig, ax = _figure()
-    for name in table.columns:
-        ax.plot(table.index, table[name], marker=".", label=name)
+    for i, name in enumerate(table.columns):  # past the 10 colours, another line style
+        style = ("-", "--", ":", "-.")[i // 10 % 4]
+        ax.plot(table.index, table[name], marker=".", linestyle=style, label=name)
     ax.legend(loc="best", fontsize="small")
     ax.set(
         xlabel="global step",

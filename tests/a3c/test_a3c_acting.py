@@ -48,7 +48,9 @@ def test_same_actions_as_the_torch_actor_for_the_same_weights_noise_and_obs(
         z = rng.standard_normal(2).astype(np.float32)
         want, got = _torch_action(local, obs, z), _numpy_action(view, obs, z)
         assert got.dtype == np.float32 and got.shape == (2,)
-        worst = max(worst, float(np.abs(got - want).max()))
+        # relative to the action's size (|a| up to ~30 here, where a float32 step is 2e-6):
+        # the BLAS may sum in another order on a busy machine (seen: 2.9e-6 at |a| ~ 20)
+        worst = max(worst, float((np.abs(got - want) / np.maximum(1.0, np.abs(want))).max()))
     assert worst <= 2e-6, worst  # float32 rounding of a 500-wide sum, not a different action
 
 

@@ -10,7 +10,9 @@ The file holds the gradient buffer and two weight buffers, written in turn, so w
 worker holds for its next rollout are never overwritten by the update it sends meanwhile
 (one update in flight per worker, :class:`~sumo_rl_drive.a3c.ray_backend.RayLink`). The
 worker creates the file, the parameter server maps it, then the worker unlinks it: the
-memory lives as long as either mapping and no file is left behind, whatever ends them.
+memory lives as long as either mapping and no file is left behind, whatever ends them
+(but a worker killed in the milliseconds between making the file and unlinking it, which
+leaves its ``sumo-rl-drive-exchange-*`` file in ``/dev/shm``).
 The rollout's observations go the same way, so a call's arguments and result are a few
 numbers (Ray's per-call cost grows with numpy arguments).
 Nothing here imports Ray.

@@ -7,7 +7,10 @@ moment they arrive (asynchronous, as A3C: no worker waits for another), returnin
 fresh weights to the worker that sent them. Its update rule is the multiprocess path's
 (:class:`~sumo_rl_drive.a3c.worker.SharedMemoryLink`): the rollout's observations merged
 into the statistics, then the (already clipped) gradients copied onto the networks and
-one SharedRMSprop step each. Nothing here imports Ray.
+one SharedRMSprop step each. A rollout comes in as arrays (:meth:`push_flat`, through
+Ray's object store) or, from a worker on the server's node, through that worker's
+shared-memory exchange (:meth:`attach`, :meth:`push_exchange`). Only :meth:`node_id`
+imports Ray.
 """
 
 from __future__ import annotations

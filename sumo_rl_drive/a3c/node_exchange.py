@@ -27,6 +27,8 @@ from pathlib import Path
 
 import numpy as np
 
+from sumo_rl_drive.a3c.networks import Actor, Critic
+
 SHM_DIR = Path("/dev/shm")
 _PREFIX = "sumo-rl-drive-exchange-"
 
@@ -39,6 +41,16 @@ class ExchangeSizes:
     n_params: int
     n_buffers: int
     obs_len: int  # t_max * obs_size
+
+    @classmethod
+    def of(cls, actor: Actor, critic: Critic, t_max: int) -> ExchangeSizes:
+        """The sizes for these networks and rollouts of up to ``t_max`` steps."""
+        nets = (actor, critic)
+        return cls(
+            sum(p.numel() for net in nets for p in net.parameters()),
+            sum(b.numel() for net in nets for b in net.buffers()),
+            t_max * actor.obs_size,
+        )
 
     def parts(self) -> list[tuple[str, type, int]]:
         """(name, dtype, count) in file order: float64 and int64 first, so every view

@@ -142,7 +142,7 @@ class ParameterServer:
 
     def exchange_sizes(self) -> ExchangeSizes:
         """What a worker's exchange file must hold room for."""
-        return ExchangeSizes(*self._flat_sizes(), obs_len=self.t_max * self.obs_size)
+        return ExchangeSizes.of(self.models.actor, self.models.critic, self.t_max)
 
     def _apply_flat(self, grads: np.ndarray | None, obs: np.ndarray) -> None:
         m = self.models
@@ -153,18 +153,12 @@ class ParameterServer:
             actor_grads, critic_grads = flat[:n_actor], flat[n_actor:]
         self.apply(actor_grads, critic_grads, torch.from_numpy(obs))
 
-    def _flat_sizes(self) -> tuple[int, int]:
-        nets = (self.models.actor, self.models.critic)
-        return (
-            sum(p.numel() for net in nets for p in net.parameters()),
-            sum(b.numel() for net in nets for b in net.buffers()),
-        )
-
     def flat_weights(self) -> FlatWeights:
         """Every parameter of both networks in one float32 array, every buffer (the
         observation statistics) in one float64 array."""
-        n_params, n_buffers = self._flat_sizes()
-        weights = np.empty(n_params, dtype=np.float32), np.empty(n_buffers, dtype=np.float64)
+        sizes = self.exchange_sizes()
+        weights = (np.empty(sizes.n_params, dtype=np.float32),
+                   np.empty(sizes.n_buffers, dtype=np.float64))  # fmt: skip
         self._write_weights(*weights)
         return weights
 

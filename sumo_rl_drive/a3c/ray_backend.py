@@ -207,13 +207,7 @@ class RayLink:
         here = ray.get_runtime_context().get_node_id() if ray.is_initialized() else None
         if not here or ray.get(self.server.node_id.remote()) != here:
             return
-        nets = (actor, critic)
-        sizes = ExchangeSizes(
-            sum(p.numel() for net in nets for p in net.parameters()),
-            sum(b.numel() for net in nets for b in net.buffers()),
-            self.block * actor.obs_size,
-        )
-        made = create_exchange(sizes)
+        made = create_exchange(ExchangeSizes.of(actor, critic, self.block))
         if made is None:
             return
         path, buffers = made
@@ -344,7 +338,7 @@ class RayBackend:
         self._spec, self._run_seed, self._shared = spec, run_seed, shared
         self.launches, self.restarts, self._max_restarts = launches, 0, max_restarts
         # no task events (the dashboard's and state API's record of every call): they
-        # cost each of the ~200 calls a second a share of its CPU on both sides
+        # cost each of the ~170 calls a second a share of its CPU on both sides
         server_cls = ray.remote(num_cpus=0, enable_task_events=False)(ParameterServer)
         self.server = server_cls.remote(
             spec.agent, spec.obs_size, spec.action_size, models_state(shared), global_step,

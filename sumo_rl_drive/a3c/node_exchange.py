@@ -1,22 +1,22 @@
 """Node-local buffers between a Ray worker and the parameter server, in shared memory.
 
-On the parameter server's node a worker hands its gradients over, and takes the new
-weights back, through one file in ``/dev/shm`` that both processes map, instead of
-through Ray's object store: each rollout's call then carries only the observations and
-the step numbers. (With the paper's nets that is 2.2 MB each way per rollout, and on two
-cores the object store's copies and bookkeeping took about a third of the CPU.)
+On the parameter server's node a worker hands its gradients and observations over, and
+takes the new weights back, through one file in ``/dev/shm`` that both processes map,
+instead of through Ray's object store, and signals each update through two FIFOs beside
+it (:mod:`~sumo_rl_drive.a3c.node_signal`) instead of a Ray call. (With the paper's nets
+that is 2.2 MB each way per rollout; on two cores the object store's copies and
+bookkeeping took about a third of the CPU, and the Ray call itself about 0.4 ms on each
+side.)
 
-The file holds the gradient buffer and two weight buffers, written in turn, so weights a
-worker holds for its next rollout are never overwritten by the update it sends meanwhile
-(one update in flight per worker, :class:`~sumo_rl_drive.a3c.ray_backend.RayLink`). The
-worker creates the file, the parameter server maps it, then the worker unlinks it: the
+The file holds the gradient buffer, the observations, the call's request and reply (a few
+numbers), and two weight buffers, written in turn, so weights a worker holds for its next
+rollout are never overwritten by the update it sends meanwhile (one update in flight per
+worker, :class:`~sumo_rl_drive.a3c.ray_backend.RayLink`). The worker creates the file and
+its FIFOs, the parameter server maps and opens them, then the worker unlinks them: the
 memory lives as long as either mapping and no file is left behind, whatever ends them
-(but a worker killed in the milliseconds between making the file and unlinking it, which
-leaves its ``sumo-rl-drive-exchange-*`` file in ``/dev/shm``).
-The rollout's observations go the same way, so a call's arguments and result are a few
-numbers (Ray's per-call cost grows with numpy arguments).
-Nothing here imports Ray.
-"""
+(but a worker killed in the milliseconds between making the files and unlinking them,
+which leaves its ``sumo-rl-drive-exchange-*`` files in ``/dev/shm``).
+Nothing here imports Ray."""
 
 from __future__ import annotations
 
@@ -28,6 +28,7 @@ from pathlib import Path
 import numpy as np
 
 from sumo_rl_drive.a3c.networks import Actor, Critic
+from sumo_rl_drive.a3c.node_signal import fifo_paths, make_fifos
 
 SHM_DIR = Path("/dev/shm")
 _PREFIX = "sumo-rl-drive-exchange-"
@@ -57,7 +58,8 @@ class ExchangeSizes:
         stays aligned."""
         return [
             ("buffers0", np.float64, self.n_buffers), ("buffers1", np.float64, self.n_buffers),
-            ("done", np.int64, 1), ("grads", np.float32, self.n_params),
+            ("done", np.int64, 1), ("request", np.int64, 3), ("reply", np.int64, 3),
+            ("grads", np.float32, self.n_params),
             ("params0", np.float32, self.n_params), ("params1", np.float32, self.n_params),
             ("obs", np.float32, self.obs_len),
         ]  # fmt: skip
@@ -76,9 +78,11 @@ class ExchangeBuffers:
     obs: np.ndarray  # float32 (obs_len,): that rollout's observations, row after row
     params: tuple[np.ndarray, np.ndarray]  # float32 (n_params,) each: weights, in turn
     buffers: tuple[np.ndarray, np.ndarray]  # float64 (n_buffers,) each, with params
-    # updates the server has finished through this file: a worker reads it as a hint
-    # that its call is back (the call's result, taken from Ray, is what it relies on)
+    # updates the server has finished through this file: a worker reads it to see
+    # whether its call is back without waiting (its reply FIFO is what it waits on)
     done: np.ndarray  # int64 (1,)
+    request: np.ndarray  # int64 (3,): the call's (has_grads, n_obs, steps asked)
+    reply: np.ndarray  # int64 (3,): its answer (weight buffer, first step, step count)
 
 
 def _views(path: str | Path, sizes: ExchangeSizes) -> ExchangeBuffers:
@@ -91,6 +95,7 @@ def _views(path: str | Path, sizes: ExchangeSizes) -> ExchangeBuffers:
         offset = end
     return ExchangeBuffers(
         grads=views["grads"], obs=views["obs"], done=views["done"],
+        request=views["request"], reply=views["reply"],
         params=(views["params0"], views["params1"]),
         buffers=(views["buffers0"], views["buffers1"]),
     )  # fmt: skip
@@ -99,8 +104,9 @@ def _views(path: str | Path, sizes: ExchangeSizes) -> ExchangeBuffers:
 def create_exchange(
     sizes: ExchangeSizes, directory: Path = SHM_DIR
 ) -> tuple[str, ExchangeBuffers] | None:
-    """A new exchange file in ``directory`` and its views; ``None`` where no shared-memory
-    file can be made (no ``/dev/shm``, full, read-only): the caller uses the object store."""
+    """A new exchange file in ``directory``, its FIFOs (:mod:`~sumo_rl_drive.a3c.node_signal`)
+    and its views; ``None`` where they cannot be made (no ``/dev/shm``, full, read-only):
+    the caller uses the object store."""
     try:
         fd, path = tempfile.mkstemp(prefix=_PREFIX, dir=directory)
     except OSError:
@@ -109,12 +115,16 @@ def create_exchange(
         # the pages reserved now: a full tmpfs fails here (ENOSPC), not later as a
         # SIGBUS on writing to the mapping
         os.posix_fallocate(fd, 0, sizes.bytes())
-        return path, _views(path, sizes)
+        views = _views(path, sizes)
     except (OSError, ValueError):
         os.unlink(path)
         return None
     finally:
         os.close(fd)
+    if not make_fifos(path):
+        os.unlink(path)
+        return None
+    return path, views
 
 
 def open_exchange(path: str | Path, sizes: ExchangeSizes) -> ExchangeBuffers:
@@ -126,8 +136,10 @@ def open_exchange(path: str | Path, sizes: ExchangeSizes) -> ExchangeBuffers:
 
 
 def remove_exchange(path: str | Path) -> None:
-    """Unlink the file once both sides have mapped it (the mappings stay valid)."""
-    try:
-        os.unlink(path)
-    except FileNotFoundError:
-        pass
+    """Unlink the file and its FIFOs once both sides have them open (the mappings and the
+    open FIFOs stay valid)."""
+    for name in (str(path), *fifo_paths(path)):
+        try:
+            os.unlink(name)
+        except FileNotFoundError:
+            pass

@@ -6,17 +6,21 @@ statistics, hands out global step numbers, and applies each rollout's gradients 
 moment they arrive (asynchronous, as A3C: no worker waits for another), returning the
 fresh weights to the worker that sent them. Its update rule is the multiprocess path's
 (:class:`~sumo_rl_drive.a3c.worker.SharedMemoryLink`): the rollout's observations merged
-into the statistics, then the (already clipped) gradients copied onto the networks and
-one SharedRMSprop step each. A rollout comes in as arrays (:meth:`push_flat`, through
-Ray's object store) or, from a worker on the server's node, through that worker's
-shared-memory exchange (:meth:`attach`, :meth:`push_exchange`). Only :meth:`node_id`
-imports Ray.
+into the statistics, then one SharedRMSprop step per network with its (already clipped)
+gradients (on the flat gradient as it came, without a copy onto ``.grad``). A rollout comes
+in as arrays (:meth:`push_flat`, through Ray's object store) or, from a worker on the
+server's node, through that worker's shared-memory exchange (:meth:`attach`; the server's
+own thread answers its FIFO with :meth:`push_exchange`). Only :meth:`node_id` imports
+Ray.
 """
 
 from __future__ import annotations
 
-from collections.abc import Sequence
-from typing import Any, cast
+import functools
+import sys
+import threading
+from collections.abc import Callable, Sequence
+from typing import Any, TypeVar, cast
 
 import numpy as np
 import torch
@@ -25,6 +29,7 @@ from sumo_rl_drive.a3c.checkpoint import all_finite, load_models_state, models_s
 from sumo_rl_drive.a3c.config import AgentConfig
 from sumo_rl_drive.a3c.flat_params import flat_copy, flat_grads, flat_view
 from sumo_rl_drive.a3c.node_exchange import ExchangeBuffers, ExchangeSizes, open_exchange
+from sumo_rl_drive.a3c.node_signal import SignalHub
 from sumo_rl_drive.a3c.shared_models import build_shared_models
 from sumo_rl_drive.a3c.update import set_learner_numerics
 
@@ -39,8 +44,29 @@ Grads = Sequence[torch.Tensor | None] | torch.Tensor
 them as one flat tensor in that order."""
 
 
+_F = TypeVar("_F", bound=Callable[..., Any])
+
+
+def _locked(method: _F) -> _F:
+    """Run the method under the server's lock: Ray's calls and the exchange thread's
+    updates take turns."""
+
+    @functools.wraps(method)
+    def wrapper(self: ParameterServer, *args: Any, **kwargs: Any) -> Any:
+        with self._lock:
+            return method(self, *args, **kwargs)
+
+    return cast(_F, wrapper)
+
+
 class ParameterServer:
-    """The shared networks, optimizers and step counter of a run, behind methods."""
+    """The shared networks, optimizers and step counter of a run, behind methods.
+
+    Updates through an exchange are answered by a thread of the server's own (a
+    :class:`~sumo_rl_drive.a3c.node_signal.SignalHub`, started by the first :meth:`attach`),
+    woken by the worker's FIFO, not by a Ray call; every method holds the server's lock,
+    so each sees the state between two updates.
+    """
 
     def __init__(
         self,
@@ -59,7 +85,15 @@ class ParameterServer:
         self._exchanges: dict[str, ExchangeBuffers] = {}  # by key (the file's path)
         self._exchange_of: dict[int, str] = {}  # worker slot -> its launch's key
         self._turns: dict[str, int] = {}  # key -> the weight buffer written next
+        # each network's parameters and buffers, listed once (they are never replaced:
+        # loading a state copies into them)
+        self._nets = [(list(net.parameters()), list(net.buffers()))
+                      for net in (self.models.actor, self.models.critic)]  # fmt: skip
+        self._n_actor = sum(p.numel() for p in self._nets[0][0])
+        self._lock = threading.RLock()
+        self._hub: SignalHub | None = None  # the exchanges' FIFOs and their thread
 
+    @_locked
     def reserve(self, n: int) -> tuple[int, int]:
         """``(first, count)``: global steps ``first .. first + count - 1`` (1-based) are
         the caller's, ``count <= n``; ``count == 0`` once the budget is spent."""
@@ -68,10 +102,12 @@ class ParameterServer:
         self.step += count
         return first, count
 
+    @_locked
     def global_step(self) -> int:
         """Steps handed out so far."""
         return self.step
 
+    @_locked
     def weights(self) -> Weights:
         """Copies of the current actor and critic ``state_dict``."""
         return (
@@ -79,6 +115,7 @@ class ParameterServer:
             {k: v.detach().clone() for k, v in self.models.critic.state_dict().items()},
         )
 
+    @_locked
     def apply(
         self, actor_grads: Grads | None, critic_grads: Grads | None, obs: torch.Tensor
     ) -> None:
@@ -95,6 +132,7 @@ class ParameterServer:
                 _set_grads(net, grads)
                 opt.step()
 
+    @_locked
     def push_flat(
         self, grads: np.ndarray | None, obs: np.ndarray, reserve: int
     ) -> tuple[FlatWeights, int, int]:
@@ -113,16 +151,49 @@ class ParameterServer:
             return ""
         return str(ray.get_runtime_context().get_node_id()) if ray.is_initialized() else ""
 
+    @_locked
     def attach(self, worker: int, path: str) -> None:
         """Map the exchange file (:mod:`~sumo_rl_drive.a3c.node_exchange`) of worker slot
-        ``worker``'s launch; ``path`` is its key in :meth:`push_exchange`. The slot's
-        earlier launch's buffers are let go (a call still queued from it fails)."""
-        earlier = self._exchange_of.pop(worker, None)
+        ``worker``'s launch and open its FIFOs (the worker has opened its ends); ``path``
+        is its key in :meth:`push_exchange`. The slot's earlier launch's exchange is let
+        go (a call still queued from it fails)."""
+        earlier = self._exchange_of.get(worker)
         if earlier is not None:
-            del self._exchanges[earlier], self._turns[earlier]
+            self._hub_of().remove(earlier)
+            self._let_go(earlier)
         self._exchanges[path] = open_exchange(path, self.exchange_sizes())
         self._exchange_of[worker], self._turns[path] = path, 0
+        self._hub_of().add(path, path)
 
+    def close(self) -> None:
+        """Let every exchange go and end the thread that serves them (Ray's end of the
+        actor's process does as much)."""
+        if self._hub is not None:
+            self._hub.close()
+            self._hub = None
+        with self._lock:
+            for key in list(self._exchanges):
+                self._let_go(key)
+
+    def _hub_of(self) -> SignalHub:
+        """The thread that answers the exchanges' FIFOs, started with the first."""
+        if self._hub is None:
+            self._hub = SignalHub(self._lock, self._answer, self._let_go, _tell_failed)
+        return self._hub
+
+    def _answer(self, key: str) -> None:
+        """One update through exchange ``key``, as its request says; the reply written."""
+        ex = self._exchanges[key]
+        has_grads, n_obs, ask = (int(v) for v in ex.request)
+        ex.reply[:] = self.push_exchange(key, bool(has_grads), n_obs, ask)
+
+    def _let_go(self, key: str) -> None:
+        """Forget exchange ``key`` (its FIFOs closed by the hub)."""
+        self._exchanges.pop(key, None)
+        self._turns.pop(key, None)
+        self._exchange_of = {w: k for w, k in self._exchange_of.items() if k != key}
+
+    @_locked
     def push_exchange(
         self, key: str, has_grads: bool, n_obs: int, reserve: int
     ) -> tuple[int, int, int]:
@@ -145,14 +216,25 @@ class ParameterServer:
         return ExchangeSizes.of(self.models.actor, self.models.critic, self.t_max)
 
     def _apply_flat(self, grads: np.ndarray | None, obs: np.ndarray) -> None:
+        """:meth:`apply` on the flat wire format: each optimizer steps on its network's
+        slice of ``grads`` itself (:meth:`SharedRMSprop.step_flat`), without a copy."""
         m = self.models
-        actor_grads = critic_grads = None
-        if grads is not None:
-            n_actor = sum(p.numel() for p in m.actor.parameters())
-            flat = torch.from_numpy(grads)
-            actor_grads, critic_grads = flat[:n_actor], flat[n_actor:]
-        self.apply(actor_grads, critic_grads, torch.from_numpy(obs))
+        obs_t = torch.from_numpy(obs)
+        if grads is None:
+            self.apply(None, None, obs_t)
+            return
+        flat = torch.from_numpy(grads)
+        actor_grads, critic_grads = flat[: self._n_actor], flat[self._n_actor :]
+        for net in (m.actor, m.critic):
+            if net.obs_norm is not None:
+                net.obs_norm.update(obs_t)
+        for net, net_grads, opt in ((m.actor, actor_grads, m.actor_opt),
+                                    (m.critic, critic_grads, m.critic_opt)):  # fmt: skip
+            if not opt.step_flat(net_grads):
+                _set_grads(net, net_grads)
+                opt.step()
 
+    @_locked
     def flat_weights(self) -> FlatWeights:
         """Every parameter of both networks in one float32 array, every buffer (the
         observation statistics) in one float64 array."""
@@ -165,25 +247,30 @@ class ParameterServer:
     @torch.no_grad()
     def _write_weights(self, params_out: np.ndarray, buffers_out: np.ndarray) -> None:
         """Both networks' parameters and buffers into the flat arrays given."""
-        m = self.models
         params, buffers = torch.from_numpy(params_out), torch.from_numpy(buffers_out)
         i = j = 0
-        for net in (m.actor, m.critic):
-            net_params = list(net.parameters())
+        for net_params, net_buffers in self._nets:
             size = sum(p.numel() for p in net_params)
             params[i : i + size].copy_(flat_copy(net_params))
             i += size
-            for b in net.buffers():
+            for b in net_buffers:
                 buffers[j : j + b.numel()].copy_(b.reshape(-1))
                 j += b.numel()
 
+    @_locked
     def finite(self) -> bool:
         """Whether every weight is finite."""
         return all_finite(self.models.actor) and all_finite(self.models.critic)
 
+    @_locked
     def state(self) -> dict[str, Any]:
         """Copies of the networks' and optimizers' state (for checkpoints and evaluations)."""
         return models_state(self.models)
+
+
+def _tell_failed(key: str, exc: Exception) -> None:
+    """An update through an exchange failed: a bug, not the worker's doing; its log says."""
+    print(f"parameter server: update from {key} failed: {exc!r}", file=sys.stderr, flush=True)
 
 
 def _set_grads(net: torch.nn.Module, grads: Grads) -> None:

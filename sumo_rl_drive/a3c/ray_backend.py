@@ -3,10 +3,11 @@
 Each worker is an actor asking Ray for one CPU, with its own env (its own libsumo, one
 per process) and the same rollout loop as the multiprocess backend
 (:class:`~sumo_rl_drive.a3c.worker.RolloutLoop`); it reaches the learner through
-:class:`RayLink`: step numbers in blocks of ``t_max``, one call per rollout that sends the
-clipped gradients and the rollout's observations to the :class:`ParameterServer` actor
-(no CPU of its own) and gets the fresh weights and the next block back, without holding
-up the next rollout (it starts on them if they are back). The trainer drives each worker in
+:class:`RayLink`: step numbers in blocks of ``t_max``, one update per rollout that sends
+the clipped gradients and the rollout's observations to the :class:`ParameterServer`
+actor (no CPU of its own) and gets the fresh weights and the next block back, without
+holding up the next rollout (it starts on them if they are back): a Ray call through the
+object store, or, on the server's node, shared memory and a FIFO. The trainer drives each worker in
 chunks of about a second (``run``), collects the episodes and rollouts each chunk
 reports, and writes every file itself, as with the multiprocess backend. A worker whose
 process dies is replaced with a fresh seed; the chunk it was running is lost (its
@@ -44,6 +45,7 @@ from sumo_rl_drive.a3c.node_exchange import (
     create_exchange,
     remove_exchange,
 )
+from sumo_rl_drive.a3c.node_signal import WorkerSignal
 from sumo_rl_drive.a3c.parameter_server import (
     FlatWeights,
     ParameterServer,
@@ -71,6 +73,7 @@ CHUNKS_QUEUED = 2
 # steps are there when it starts and it never waits on the server's answer for them (with
 # one block, a rollout that used all its steps waited a round trip before the next)
 STEPS_AHEAD = 2
+_BY_SIGNAL = "exchange"  # RayLink.pending of an update sent through the node exchange
 
 
 def import_ray() -> Any:
@@ -153,11 +156,11 @@ def disconnect() -> None:
 
 class RayLink:
     """:class:`~sumo_rl_drive.a3c.worker.LearnerLink` to a parameter-server actor: one
-    call per rollout (its gradients and observations in, the new weights and the next
-    block of global steps out), flat arrays on the wire; on the server's node the
-    gradients and weights go through shared memory instead (:meth:`_open_exchange`).
+    update per rollout (its gradients and observations in, the new weights and the next
+    block of global steps out), a Ray call with flat arrays on the wire; on the server's
+    node shared memory and a FIFO instead, no Ray call (:meth:`_open_exchange`).
 
-    The call does not block the worker: the next rollout starts on the new weights if
+    The update does not block the worker: the next rollout starts on the new weights if
     they are back when it starts, else on the weights it has (at most one update old, as
     a Hogwild worker's can be); a worker waits only for its last update before it sends
     the next (step numbers it reserves ahead, :data:`STEPS_AHEAD`). Weights that arrive
@@ -174,7 +177,7 @@ class RayLink:
         self.budget_left = True
         self.held: FlatWeights | None = None  # weights that came back during a rollout
         self.exchange: ExchangeBuffers | None = None  # on the server's node: shared memory
-        self.exchange_key = ""
+        self.signal: WorkerSignal | None = None  # ... and the FIFOs that signal its calls
         self.pushes = 0  # calls sent through the exchange
         self._first = True
 
@@ -201,8 +204,9 @@ class RayLink:
 
     def _open_exchange(self, actor: Actor, critic: Critic) -> None:
         """On the parameter server's node, hand gradients and weights over through shared
-        memory (:mod:`~sumo_rl_drive.a3c.node_exchange`); elsewhere, or where no such
-        file can be made, through the object store."""
+        memory (:mod:`~sumo_rl_drive.a3c.node_exchange`), each update signalled through a
+        FIFO (:mod:`~sumo_rl_drive.a3c.node_signal`) instead of a Ray call; elsewhere, or
+        where no such file can be made, through the object store."""
         ray = import_ray()
         here = ray.get_runtime_context().get_node_id() if ray.is_initialized() else None
         if not here or ray.get(self.server.node_id.remote()) != here:
@@ -212,20 +216,28 @@ class RayLink:
             return
         path, buffers = made
         try:
-            ray.get(self.server.attach.remote(self.worker, path))
+            signal = WorkerSignal(path)  # its ends first: the server's open never waits
+            try:
+                ray.get(self.server.attach.remote(self.worker, path))
+            except BaseException:
+                signal.close()
+                raise
         finally:
-            remove_exchange(path)  # both have it mapped: no file is left behind
-        self.exchange, self.exchange_key = buffers, path
+            remove_exchange(path)  # both have it open: no file is left behind
+        signal.connected()
+        self.exchange, self.signal = buffers, signal
 
     def _collect(self) -> None:
         """Take the pending call's result: hold its weights for the next pull, keep its
         steps."""
-        result = import_ray().get(self.pending)
-        self.pending = None
-        if self.exchange is not None:
-            turn, first, count = result
+        if self.exchange is not None and self.signal is not None:
+            self.pending = None
+            self.signal.wait()
+            turn, first, count = (int(v) for v in self.exchange.reply)
             self.held = self.exchange.params[turn], self.exchange.buffers[turn]
         else:
+            result = import_ray().get(self.pending)
+            self.pending = None
             self.held, first, count = result
         if self.asked:
             self.steps = list(range(first + count - 1, first - 1, -1)) + self.steps
@@ -249,12 +261,13 @@ class RayLink:
         ask = self.block if self.asked else 0
         finite = not math.isnan(stats.policy_loss)
         obs = rollout.obs.numpy()
-        if self.exchange is not None:
+        if self.exchange is not None and self.signal is not None:
             if finite:
                 flatten_grads(actor, critic, self.exchange.grads)
             self.exchange.obs[: obs.size] = obs.reshape(-1)
-            n = len(obs)
-            self.pending = self.server.push_exchange.remote(self.exchange_key, finite, n, ask)
+            self.exchange.request[:] = (finite, len(obs), ask)
+            self.signal.ring()
+            self.pending = _BY_SIGNAL
             self.pushes += 1
         else:
             grads = flatten_grads(actor, critic) if finite else None

@@ -24,7 +24,7 @@ kernel over them (see ``_rmsprop``); otherwise five ops per parameter.
 from __future__ import annotations
 
 from collections.abc import Callable, Iterable
-from typing import Any
+from typing import Any, cast
 
 import numpy as np
 import torch
@@ -58,6 +58,8 @@ class SharedRMSprop(torch.optim.Optimizer):
                 state["square_avg"] = flat[offset : offset + p.numel()].view_as(p)
                 offset += p.numel()
         self._scratch: dict[int, torch.Tensor] = {}  # this process's step buffers (not pickled)
+        # step_flat's views of the parameters, statistics and step counts (not pickled)
+        self._flat: tuple[torch.Tensor, torch.Tensor, torch.Tensor] | None = None
 
     def share_memory(self) -> SharedRMSprop:
         """Move every state tensor to shared memory (call before the workers start)."""
@@ -133,9 +135,45 @@ class SharedRMSprop(torch.optim.Optimizer):
                     _rmsprop(p, p.grad, s["square_avg"], lr, alpha, eps)
         return loss
 
+    @torch.no_grad()
+    def step_flat(self, grad: torch.Tensor) -> bool:
+        """:meth:`step` with every parameter's gradient given as one flat tensor, in
+        ``parameters()`` order, instead of read from ``.grad`` (left as it is): no copy
+        into ``.grad``, and the flat views of the parameters and statistics are found
+        once, not at each step (a parameter server's thousands of steps a minute).
+
+        Returns False (nothing done) unless there is one group and its parameters and
+        statistics are flat (:mod:`.flat_params`): the caller then takes :meth:`step`."""
+        if len(self.param_groups) != 1:
+            return False
+        group = self.param_groups[0]
+        params = group["params"]
+        first = self.state[params[0]]["square_avg"]  # moved (share_memory): found anew
+        if (
+            self._flat is None
+            or self._flat[0].data_ptr() != params[0].data_ptr()
+            or self._flat[1].data_ptr() != first.data_ptr()
+        ):
+            views = (flat_view(params), flat_view([self.state[p]["square_avg"] for p in params]),
+                     flat_view([self.state[p]["step"] for p in params]))  # fmt: skip
+            if any(v is None for v in views):
+                return False
+            self._flat = cast(tuple[torch.Tensor, torch.Tensor, torch.Tensor], views)
+        flat_p, flat_s, steps = self._flat
+        if grad.shape != flat_p.shape:
+            raise ValueError(f"step_flat: {grad.numel()} gradients for {flat_p.numel()} weights")
+        key = flat_s.data_ptr()
+        scratch = self._scratch.get(key)
+        if scratch is None or scratch.shape != flat_s.shape:
+            scratch = self._scratch[key] = torch.zeros_like(flat_s)
+        steps.add_(1.0)
+        _rmsprop(flat_p, grad, flat_s, group["lr"], group["alpha"], group["eps"], scratch)
+        return True
+
     def __setstate__(self, state: dict[str, Any]) -> None:
         super().__setstate__(state)
         self._scratch = {}
+        self._flat = None
 
 
 _NO_BIAS_CORRECTION = torch.tensor(1e9)

@@ -1,10 +1,12 @@
 """The node-local exchange between a Ray worker and the parameter server, without Ray:
-the file's two mappings share memory and outlive the file, an update through it equals
-one through the object store's wire format, and the link takes it only on the server's
-node."""
+the file's two mappings share memory and outlive the file, an update through it (its
+FIFOs waking the server's thread) equals one through the object store's wire format,
+either side's going away is seen by the other, and the link takes it only on the
+server's node."""
 
 from __future__ import annotations
 
+import time
 from pathlib import Path
 from typing import Any
 
@@ -22,6 +24,7 @@ from sumo_rl_drive.a3c.node_exchange import (
     open_exchange,
     remove_exchange,
 )
+from sumo_rl_drive.a3c.node_signal import ExchangeClosed, WorkerSignal, fifo_paths
 from sumo_rl_drive.a3c.parameter_server import ParameterServer, flatten_grads
 from sumo_rl_drive.a3c.ray_backend import RayLink
 from sumo_rl_drive.a3c.shared_models import build_shared_models
@@ -38,8 +41,9 @@ def test_both_mappings_share_memory_and_outlive_the_file(tmp_path: Path) -> None
     assert made is not None
     path, worker_side = made
     server_side = open_exchange(path, SIZES)
+    assert all(Path(f).is_fifo() for f in fifo_paths(path))
     remove_exchange(path)
-    assert not Path(path).exists()  # nothing left behind, the memory still mapped
+    assert not any(Path(f).exists() for f in (path, *fifo_paths(path)))  # none left behind
     worker_side.grads[:] = np.arange(7)
     worker_side.obs[:] = 0.5
     server_side.params[1][:] = 2.0
@@ -67,14 +71,32 @@ def _rollout(seed: int, n: int = 4) -> Rollout:
                    torch.rand(n, generator=g).tolist(), 0.3)  # fmt: skip
 
 
+def _attached(server: ParameterServer, slot: int, directory: Path) -> tuple[str, Any, WorkerSignal]:
+    """A worker's exchange, attached to ``server`` in the order the Ray link takes."""
+    made = create_exchange(server.exchange_sizes(), directory=directory)
+    assert made is not None
+    path, ex = made
+    signal = WorkerSignal(path)
+    server.attach(slot, path)
+    signal.connected()
+    remove_exchange(path)
+    return path, ex, signal
+
+
+def _waits_until(condition: Any, timeout_s: float = 10.0) -> bool:
+    deadline = time.monotonic() + timeout_s
+    while not condition():
+        if time.monotonic() > deadline:
+            return False
+        time.sleep(0.01)
+    return True
+
+
 def test_an_update_through_the_exchange_equals_one_on_the_wire(tmp_path: Path) -> None:
     start = models_state(build_shared_models(AGENT, OBS, ACT, seed=0))
     by_wire = ParameterServer(AGENT, OBS, ACT, start, 0, 100)
     by_exchange = ParameterServer(AGENT, OBS, ACT, start, 0, 100)
-    made = create_exchange(by_exchange.exchange_sizes(), directory=tmp_path)
-    assert made is not None
-    path, ex = made
-    by_exchange.attach(0, path)
+    _, ex, signal = _attached(by_exchange, 0, tmp_path)
     actor, critic = build_models(OBS, ACT, AGENT)
     for k, n in enumerate((4, 2, 4)):  # a short rollout too: an episode's end
         rollout = _rollout(k, n)
@@ -82,7 +104,10 @@ def test_an_update_through_the_exchange_equals_one_on_the_wire(tmp_path: Path) -
         weights, *steps = by_wire.push_flat(flatten_grads(actor, critic), rollout.obs.numpy(), 4)
         flatten_grads(actor, critic, ex.grads)
         ex.obs[: rollout.obs.numel()] = rollout.obs.numpy().reshape(-1)
-        turn, *exchange_steps = by_exchange.push_exchange(path, True, n, 4)
+        ex.request[:] = (1, n, 4)
+        signal.ring()  # the server's thread answers: no call
+        signal.wait()
+        turn, *exchange_steps = ex.reply.tolist()
         assert turn == k % 2 and int(ex.done[0]) == k + 1  # weight buffers in turn
         assert exchange_steps == steps
         assert np.array_equal(ex.params[turn], weights[0])
@@ -91,18 +116,42 @@ def test_an_update_through_the_exchange_equals_one_on_the_wire(tmp_path: Path) -
     for key in ("actor", "critic"):
         for name, t in a[key].items():
             assert torch.equal(t, b[key][name]), f"{key}.{name}"
+    by_exchange.close()  # its thread ends, the worker's next wait is told
+    signal.ring()
+    with pytest.raises(ExchangeClosed):
+        signal.wait()
 
 
 def test_a_relaunched_worker_replaces_its_slots_exchange(tmp_path: Path) -> None:
     server = ParameterServer(AGENT, OBS, ACT, models_state(build_shared_models(AGENT, OBS, ACT, 0)),
                              0, 100)  # fmt: skip
-    first, second = (create_exchange(server.exchange_sizes(), directory=tmp_path) for _ in "ab")
-    assert first is not None and second is not None
-    server.attach(1, first[0])
-    server.attach(1, second[0])  # the slot's next launch
-    assert server.push_exchange(second[0], False, 0, 4)[0] == 0
+    first, _, first_signal = _attached(server, 1, tmp_path)
+    second, _, _ = _attached(server, 1, tmp_path)  # the slot's next launch
+    assert server.push_exchange(second, False, 0, 4)[0] == 0
     with pytest.raises(KeyError):  # a call still queued from the dead launch
-        server.push_exchange(first[0], False, 0, 4)
+        server.push_exchange(first, False, 0, 4)
+    first_signal.ring()
+    with pytest.raises(ExchangeClosed, match="closed this worker's exchange"):
+        first_signal.wait()  # its FIFOs are closed: no wait forever
+    server.close()
+
+
+def test_a_gone_worker_is_let_go_and_a_failed_update_is_told(
+    tmp_path: Path, capfd: pytest.CaptureFixture[str]
+) -> None:
+    server = ParameterServer(AGENT, OBS, ACT, models_state(build_shared_models(AGENT, OBS, ACT, 0)),
+                             0, 100)  # fmt: skip
+    gone, _, gone_signal = _attached(server, 0, tmp_path)
+    bad, ex, bad_signal = _attached(server, 1, tmp_path)
+    gone_signal.close()  # its process ended
+    assert _waits_until(lambda: gone not in server._exchanges)
+    ex.request[:] = (0, AGENT.t_max + 1, 4)  # more observations than a rollout holds
+    bad_signal.ring()
+    with pytest.raises(ExchangeClosed):
+        bad_signal.wait()
+    assert bad not in server._exchanges and server.global_step() == 0
+    assert f"update from {bad} failed" in capfd.readouterr().err
+    server.close()
 
 
 class _Ref:
@@ -184,13 +233,14 @@ def test_the_link_takes_the_exchange_on_the_servers_node_only(
         rollout = _rollout(k)
         link.push(rollout, actor, critic, AGENT)
         reference.push_flat(flatten_grads(actor, critic), rollout.obs.numpy(), 0)
-    link.pull(actor, critic)  # the last update's weights
+    link.flush()  # the last update's answer (the server's thread may still be on it)
+    link.pull(actor, critic)  # ... and its weights
     wanted = reference.flat_weights()[0]
     got = torch.cat([p.detach().reshape(-1) for net in (actor, critic) for p in net.parameters()])
     assert np.array_equal(got.numpy(), wanted)
     assert bool(made) == same_node and not any(Path(p).exists() for p in made if p)
+    # on the server's node no update is a Ray call: the FIFOs wake the server's thread
     exchange_calls = remote.push_exchange.calls  # type: ignore[attr-defined]
     wire_calls = remote.push_flat.calls  # type: ignore[attr-defined]
-    assert (len(exchange_calls), len(wire_calls)) == ((3, 0) if same_node else (0, 3))
-    for args in exchange_calls:  # a few numbers, no array on Ray's wire
-        assert not any(isinstance(a, np.ndarray) for a in args)
+    assert (len(exchange_calls), len(wire_calls)) == ((0, 0) if same_node else (0, 3))
+    server.close()

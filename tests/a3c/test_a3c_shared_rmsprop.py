@@ -175,3 +175,27 @@ def test_without_the_fused_kernel_the_five_ops_step(monkeypatch: pytest.MonkeyPa
     assert not shared_rmsprop._fused
     for p, q in zip(ours, ref, strict=True):
         torch.testing.assert_close(p.detach(), q.detach(), rtol=1e-6, atol=1e-7)
+
+
+def test_a_step_on_one_flat_gradient_equals_a_step_on_grad() -> None:
+    by_grad = [torch.nn.Parameter(v) for v in _flat(_params(0))]
+    by_flat = [torch.nn.Parameter(v) for v in _flat(_params(0))]
+    opt = SharedRMSprop(by_grad, lr=LR, alpha=ALPHA, eps=EPS)
+    flat_opt = SharedRMSprop(by_flat, lr=LR, alpha=ALPHA, eps=EPS)
+    for k, grads in enumerate(_grads(1, 4)):
+        if k == 2:  # statistics moved to shared memory between steps: found anew
+            flat_opt.share_memory()
+        for p, g in zip(by_grad, _flat(grads), strict=True):
+            p.grad = g
+        opt.step()
+        assert flat_opt.step_flat(torch.cat([g.reshape(-1) for g in grads]))
+    for p, q in zip(by_grad, by_flat, strict=True):
+        assert torch.equal(p.detach(), q.detach())  # bit for bit
+        assert torch.equal(opt.state[p]["square_avg"], flat_opt.state[q]["square_avg"])
+        assert float(flat_opt.state[q]["step"]) == 4 and q.grad is None  # .grad untouched
+    with pytest.raises(ValueError, match="step_flat: 14 gradients for 15 weights"):
+        flat_opt.step_flat(torch.zeros(14))
+    # parameters that are not views of one tensor: not done, the caller steps on .grad
+    apart = _params(0)
+    assert not SharedRMSprop(apart, lr=LR).step_flat(torch.zeros(15))
+    assert torch.equal(apart[0].detach(), _params(0)[0].detach())

@@ -129,8 +129,10 @@ class ParameterServer:
         if actor_grads is not None and critic_grads is not None:
             for net, grads, opt in ((m.actor, actor_grads, m.actor_opt),
                                     (m.critic, critic_grads, m.critic_opt)):  # fmt: skip
-                _set_grads(net, grads)
-                opt.step()
+                # one flat tensor: the step takes it as it is, without a copy onto .grad
+                if not (isinstance(grads, torch.Tensor) and opt.step_flat(grads)):
+                    _set_grads(net, grads)
+                    opt.step()
 
     @_locked
     def push_flat(
@@ -216,23 +218,11 @@ class ParameterServer:
         return ExchangeSizes.of(self.models.actor, self.models.critic, self.t_max)
 
     def _apply_flat(self, grads: np.ndarray | None, obs: np.ndarray) -> None:
-        """:meth:`apply` on the flat wire format: each optimizer steps on its network's
-        slice of ``grads`` itself (:meth:`SharedRMSprop.step_flat`), without a copy."""
-        m = self.models
-        obs_t = torch.from_numpy(obs)
-        if grads is None:
-            self.apply(None, None, obs_t)
-            return
-        flat = torch.from_numpy(grads)
-        actor_grads, critic_grads = flat[: self._n_actor], flat[self._n_actor :]
-        for net in (m.actor, m.critic):
-            if net.obs_norm is not None:
-                net.obs_norm.update(obs_t)
-        for net, net_grads, opt in ((m.actor, actor_grads, m.actor_opt),
-                                    (m.critic, critic_grads, m.critic_opt)):  # fmt: skip
-            if not opt.step_flat(net_grads):
-                _set_grads(net, net_grads)
-                opt.step()
+        actor_grads = critic_grads = None
+        if grads is not None:
+            flat = torch.from_numpy(grads)
+            actor_grads, critic_grads = flat[: self._n_actor], flat[self._n_actor :]
+        self.apply(actor_grads, critic_grads, torch.from_numpy(obs))
 
     @_locked
     def flat_weights(self) -> FlatWeights:

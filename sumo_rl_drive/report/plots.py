@@ -183,7 +183,11 @@ def compare_runs(run_dirs: list[Path], out: Path, bin_steps: int = 50_000) -> pd
     for i, name in enumerate(table.columns):  # past the 10 colours, another line style
         style = ("-", "--", ":", "-.")[i // 10 % 4]
         ax.plot(table.index, table[name], marker=".", linestyle=style, label=name)
-    ax.legend(loc="best", fontsize="small")
+    if len(table.columns) > 8:  # beside the plot, where it hides no curve
+        fig.set_size_inches(10.0, 5.0)
+        ax.legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize="small")
+    else:
+        ax.legend(loc="best", fontsize="small")
     ax.set(
         xlabel="global step",
         ylabel=f"mean episode return per {bin_steps:,} steps",

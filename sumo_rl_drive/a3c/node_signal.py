@@ -128,7 +128,8 @@ class SignalHub:
     call FIFOs, calls ``answer(key)`` once per ring of exchange ``key`` and ``gone(key)``
     when its worker's end closes, each under ``lock`` (the server's, also held by whoever
     calls :meth:`add` and :meth:`remove`). ``answer`` raising is ``gone`` too, after
-    ``failed(key, exc)``."""
+    ``failed(key, exc)``. ``start`` runs first in the thread: per-thread settings (a
+    CPU's denormal flushing is one) are not inherited from the thread that made it."""
 
     def __init__(
         self,
@@ -136,8 +137,10 @@ class SignalHub:
         answer: Callable[[str], None],
         gone: Callable[[str], None],
         failed: Callable[[str, Exception], None],
+        start: Callable[[], None] = lambda: None,
     ) -> None:
         self._lock, self._answer, self._gone, self._failed = lock, answer, gone, failed
+        self._start = start
         self._signals: dict[int, tuple[str, ServerSignal]] = {}  # call FIFO fd -> key, ends
         self._poll = select.epoll()
         self._stop_r, self._stop_w = os.pipe()
@@ -170,6 +173,7 @@ class SignalHub:
         self._poll.close()
 
     def _serve(self) -> None:
+        self._start()
         while True:
             for fd, _ in self._poll.poll():
                 if fd == self._stop_r:

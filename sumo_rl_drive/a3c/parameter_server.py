@@ -180,7 +180,10 @@ class ParameterServer:
     def _hub_of(self) -> SignalHub:
         """The thread that answers the exchanges' FIFOs, started with the first."""
         if self._hub is None:
-            self._hub = SignalHub(self._lock, self._answer, self._let_go, _tell_failed)
+            # the thread's updates flush denormals as the server's own calls do, set in
+            # the thread itself rather than left to the one it is started from
+            self._hub = SignalHub(self._lock, self._answer, self._let_go, _tell_failed,
+                                  start=set_learner_numerics)  # fmt: skip
         return self._hub
 
     def _answer(self, key: str) -> None:

@@ -7,9 +7,9 @@ per process) and the same rollout loop as the multiprocess backend
 the clipped gradients and the rollout's observations to the :class:`ParameterServer`
 actor (no CPU of its own) and gets the fresh weights and the next block back, without
 holding up the next rollout (it starts on them if they are back): a Ray call through the
-object store, or, on the server's node, shared memory and a FIFO. The trainer drives each worker in
-chunks of about a second (``run``), collects the episodes and rollouts each chunk
-reports, and writes every file itself, as with the multiprocess backend. A worker whose
+object store, or, on the server's node, shared memory and a FIFO. The trainer drives
+each worker in chunks of about a second (``run``), collects the episodes and rollouts
+each chunk reports, and writes every file itself, as with the multiprocess backend. A worker whose
 process dies is replaced with a fresh seed; the chunk it was running is lost (its
 episodes are never written, so none is written twice).
 

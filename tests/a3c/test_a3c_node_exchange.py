@@ -122,6 +122,27 @@ def test_an_update_through_the_exchange_equals_one_on_the_wire(tmp_path: Path) -
         signal.wait()
 
 
+def test_the_servers_thread_flushes_denormals_as_its_calls_do(tmp_path: Path) -> None:
+    start = models_state(build_shared_models(AGENT, OBS, ACT, seed=0))
+    by_wire = ParameterServer(AGENT, OBS, ACT, start, 0, 100)
+    by_exchange = ParameterServer(AGENT, OBS, ACT, start, 0, 100)
+    _, ex, signal = _attached(by_exchange, 0, tmp_path)
+    # squares of 1e-20 are 1e-40: RMSprop statistics in float32's denormal range
+    grads = np.full(ex.grads.size, 1e-20, dtype=np.float32)
+    obs = np.zeros((AGENT.t_max, OBS), dtype=np.float32)
+    by_wire.push_flat(grads, obs, 0)
+    ex.grads[:], ex.obs[:] = grads, 0.0
+    ex.request[:] = (1, AGENT.t_max, 0)
+    signal.ring()
+    signal.wait()
+    for server in (by_wire, by_exchange):
+        m = server.models
+        for opt, net in ((m.actor_opt, m.actor), (m.critic_opt, m.critic)):
+            for p in net.parameters():  # flushed to zero on either path
+                assert not opt.state[p]["square_avg"].any()
+    by_exchange.close()
+
+
 def test_a_relaunched_worker_replaces_its_slots_exchange(tmp_path: Path) -> None:
     server = ParameterServer(AGENT, OBS, ACT, models_state(build_shared_models(AGENT, OBS, ACT, 0)),
                              0, 100)  # fmt: skip

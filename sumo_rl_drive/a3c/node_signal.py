@@ -47,6 +47,15 @@ def make_fifos(path: str | Path) -> bool:
     return True
 
 
+def _close(*fds: int) -> None:
+    """Close the descriptors (closing one twice is harmless)."""
+    for fd in fds:
+        try:
+            os.close(fd)
+        except OSError:
+            pass
+
+
 class WorkerSignal:
     """The worker's ends: :meth:`ring` after writing a rollout, :meth:`wait` for the
     answer (one per ring, in order)."""
@@ -80,11 +89,7 @@ class WorkerSignal:
             )
 
     def close(self) -> None:
-        for fd in (self._call, self._reply):
-            try:
-                os.close(fd)
-            except OSError:
-                pass
+        _close(self._call, self._reply)
 
 
 class ServerSignal:
@@ -116,11 +121,7 @@ class ServerSignal:
             pass
 
     def close(self) -> None:
-        for fd in (self.call, self._reply):
-            try:
-                os.close(fd)
-            except OSError:
-                pass
+        _close(self.call, self._reply)
 
 
 class SignalHub:
@@ -184,8 +185,8 @@ class SignalHub:
                         continue
                     rings = signal.rings()
                     if rings is None:
-                        self.remove(key)
                         self._gone(key)
+                        self.remove(key)
                         continue
                     try:
                         for _ in range(rings):
@@ -193,5 +194,5 @@ class SignalHub:
                             signal.answer()
                     except Exception as exc:  # noqa: BLE001 -- told, and the exchange let go
                         self._failed(key, exc)
+                        self._gone(key)  # forgotten before its FIFOs close and wake the worker
                         self.remove(key)
-                        self._gone(key)

@@ -129,8 +129,9 @@ class SignalHub:
     call FIFOs, calls ``answer(key)`` once per ring of exchange ``key`` and ``gone(key)``
     when its worker's end closes, each under ``lock`` (the server's, also held by whoever
     calls :meth:`add` and :meth:`remove`). ``answer`` raising is ``gone`` too, after
-    ``failed(key, exc)``. ``start`` runs first in the thread: per-thread settings (a
-    CPU's denormal flushing is one) are not inherited from the thread that made it."""
+    ``failed(key, exc)``; so is an error of the thread's own for every exchange (after
+    which it has stopped, and :meth:`add` refuses). ``start`` runs first in the thread
+    (per-thread settings, such as the CPU's denormal flushing)."""
 
     def __init__(
         self,
@@ -150,10 +151,21 @@ class SignalHub:
         self._thread.start()
 
     def add(self, key: str, path: str | Path) -> None:
-        """Open exchange ``path``'s FIFOs (the worker's ends are open) and serve them."""
+        """Open exchange ``path``'s FIFOs (the worker's ends are open) and serve them.
+
+        Raises:
+            OSError: they cannot be opened or polled (nothing is kept).
+            RuntimeError: the thread has stopped (after an error of its own).
+        """
+        if not self._thread.is_alive():
+            raise RuntimeError("the parameter server's exchange thread has stopped")
         signal = ServerSignal(path)
+        try:
+            self._poll.register(signal.call, select.EPOLLIN)
+        except OSError:
+            signal.close()
+            raise
         self._signals[signal.call] = key, signal
-        self._poll.register(signal.call, select.EPOLLIN)
 
     def remove(self, key: str) -> None:
         """Close exchange ``key``'s FIFOs (its worker's wait then ends with an error)."""
@@ -174,7 +186,20 @@ class SignalHub:
         self._poll.close()
 
     def _serve(self) -> None:
-        self._start()
+        try:
+            self._start()
+            self._loop()
+        except Exception as exc:  # the thread's own failure: no worker is left waiting
+            with self._lock:
+                for key in {k for k, _ in self._signals.values()}:
+                    self._gone(key)
+                    self.remove(key)
+            try:
+                self._failed("the exchange thread", exc)
+            except Exception:  # noqa: BLE001 -- nowhere left to tell it; the workers' errors say
+                pass
+
+    def _loop(self) -> None:
         while True:
             for fd, _ in self._poll.poll():
                 if fd == self._stop_r:
@@ -193,6 +218,6 @@ class SignalHub:
                             self._answer(key)
                             signal.answer()
                     except Exception as exc:  # noqa: BLE001 -- told, and the exchange let go
-                        self._failed(key, exc)
                         self._gone(key)  # forgotten before its FIFOs close and wake the worker
                         self.remove(key)
+                        self._failed(key, exc)

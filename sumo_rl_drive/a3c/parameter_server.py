@@ -163,9 +163,10 @@ class ParameterServer:
         if earlier is not None:
             self._hub_of().remove(earlier)
             self._let_go(earlier)
-        self._exchanges[path] = open_exchange(path, self.exchange_sizes())
+        buffers = open_exchange(path, self.exchange_sizes())
+        self._hub_of().add(path, path)  # (raising: nothing kept)
+        self._exchanges[path] = buffers
         self._exchange_of[worker], self._turns[path] = path, 0
-        self._hub_of().add(path, path)
 
     def close(self) -> None:
         """Let every exchange go and end the thread that serves them (Ray's end of the
@@ -263,7 +264,11 @@ class ParameterServer:
 
 def _tell_failed(key: str, exc: Exception) -> None:
     """An update through an exchange failed: a bug, not the worker's doing; its log says."""
-    print(f"parameter server: update from {key} failed: {exc!r}", file=sys.stderr, flush=True)
+    try:
+        print(f"parameter server: update from {key} failed: {exc!r}", file=sys.stderr,
+              flush=True)  # fmt: skip
+    except (OSError, ValueError):  # no stderr to tell it on: the worker's error says it
+        pass
 
 
 def _set_grads(net: torch.nn.Module, grads: Grads) -> None:

@@ -217,11 +217,17 @@ class RayLink:
         path, buffers = made
         try:
             signal = WorkerSignal(path)  # its ends first: the server's open never waits
-            try:
-                ray.get(self.server.attach.remote(self.worker, path))
-            except BaseException:
-                signal.close()
-                raise
+        except OSError:  # (no descriptor left, say): the object store
+            remove_exchange(path)
+            return
+        try:
+            ray.get(self.server.attach.remote(self.worker, path))
+        except ray.exceptions.RayTaskError:  # the server could not take it: the object store
+            signal.close()
+            return
+        except BaseException:
+            signal.close()
+            raise
         finally:
             remove_exchange(path)  # both have it open: no file is left behind
         signal.connected()

@@ -142,8 +142,9 @@ class SharedRMSprop(torch.optim.Optimizer):
         into ``.grad``, and the flat views of the parameters and statistics are found
         once, not at each step (a parameter server's thousands of steps a minute).
 
-        Returns False (nothing done) unless there is one group and its parameters and
-        statistics are flat (:mod:`.flat_params`): the caller then takes :meth:`step`."""
+        Returns False (nothing done) unless there is one group, its parameters and
+        statistics are flat (:mod:`.flat_params`) and ``grad`` is contiguous and of their
+        dtype: the caller then takes :meth:`step`."""
         if len(self.param_groups) != 1:
             return False
         group = self.param_groups[0]
@@ -162,6 +163,8 @@ class SharedRMSprop(torch.optim.Optimizer):
         flat_p, flat_s, steps = self._flat
         if grad.shape != flat_p.shape:
             raise ValueError(f"step_flat: {grad.numel()} gradients for {flat_p.numel()} weights")
+        if grad.dtype != flat_p.dtype or not grad.is_contiguous():
+            return False  # the one-pass kernel reads contiguous memory of the weights' type
         key = flat_s.data_ptr()
         scratch = self._scratch.get(key)
         if scratch is None or scratch.shape != flat_s.shape:

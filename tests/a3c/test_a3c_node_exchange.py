@@ -225,6 +225,10 @@ def _fake_ray(node: str) -> Any:
         def wait(refs: list[_Ref], timeout: float = 0.0) -> tuple[list[_Ref], list[_Ref]]:
             return refs, []
 
+        class exceptions:  # noqa: N801 -- ray.exceptions
+            class RayTaskError(Exception):
+                """A remote method raised."""
+
     return FakeRay
 
 
@@ -265,3 +269,27 @@ def test_the_link_takes_the_exchange_on_the_servers_node_only(
     wire_calls = remote.push_flat.calls  # type: ignore[attr-defined]
     assert (len(exchange_calls), len(wire_calls)) == ((0, 0) if same_node else (0, 3))
     server.close()
+
+
+def test_a_server_that_cannot_take_the_exchange_leaves_the_object_store(
+    monkeypatch: pytest.MonkeyPatch, tmp_path: Path
+) -> None:
+    fake = _fake_ray("node-a")
+    monkeypatch.setattr(ray_backend, "import_ray", lambda: fake)
+    monkeypatch.setattr(ray_backend, "create_exchange",
+                        lambda sizes: create_exchange(sizes, directory=tmp_path))  # fmt: skip
+    start = models_state(build_shared_models(AGENT, OBS, ACT, seed=0))
+    remote = _Server(ParameterServer(AGENT, OBS, ACT, start, 0, 100), "node-a")
+
+    def refuse(*args: Any) -> _Ref:
+        raise fake.exceptions.RayTaskError("OSError: [Errno 24] Too many open files")
+
+    remote.attach.remote = refuse  # type: ignore[attr-defined]
+    link = RayLink(remote, block=AGENT.t_max, worker=0)
+    actor, critic = build_models(OBS, ACT, AGENT)
+    link.pull(actor, critic)
+    assert link.exchange is None and link.reserve() is not None
+    link.push(_rollout(0), actor, critic, AGENT)
+    link.flush()
+    assert len(remote.push_flat.calls) == 1  # type: ignore[attr-defined]
+    assert not list(tmp_path.iterdir())  # its exchange's files removed

@@ -195,6 +195,12 @@ def test_a_step_on_one_flat_gradient_equals_a_step_on_grad() -> None:
         assert float(flat_opt.state[q]["step"]) == 4 and q.grad is None  # .grad untouched
     with pytest.raises(ValueError, match="step_flat: 14 gradients for 15 weights"):
         flat_opt.step_flat(torch.zeros(14))
+    # a gradient the one-pass kernel cannot read as it is: not done, the caller copies it
+    before = [q.detach().clone() for q in by_flat]
+    assert not flat_opt.step_flat(torch.zeros(30)[::2])  # not contiguous
+    assert not flat_opt.step_flat(torch.zeros(15, dtype=torch.float64))
+    assert all(torch.equal(q.detach(), b) for q, b in zip(by_flat, before, strict=True))
+    assert shared_rmsprop._fused  # (the kernel never saw them: it stays in use)
     # parameters that are not views of one tensor: not done, the caller steps on .grad
     apart = _params(0)
     assert not SharedRMSprop(apart, lr=LR).step_flat(torch.zeros(15))

@@ -160,9 +160,9 @@ class ParameterServer:
         is its key in :meth:`push_exchange`. The slot's earlier launch's exchange is let
         go (a call still queued from it fails)."""
         earlier = self._exchange_of.get(worker)
-        if earlier is not None:
-            self._hub_of().remove(earlier)
+        if earlier is not None:  # forgotten, then its FIFOs closed (as the hub does)
             self._let_go(earlier)
+            self._hub_of().remove(earlier)
         buffers = open_exchange(path, self.exchange_sizes())
         self._hub_of().add(path, path)  # (raising: nothing kept)
         self._exchanges[path] = buffers
@@ -194,7 +194,7 @@ class ParameterServer:
         ex.reply[:] = self.push_exchange(key, bool(has_grads), n_obs, ask)
 
     def _let_go(self, key: str) -> None:
-        """Forget exchange ``key`` (its FIFOs closed by the hub)."""
+        """Forget exchange ``key`` (its FIFOs are the hub's to close, just after)."""
         self._exchanges.pop(key, None)
         self._turns.pop(key, None)
         self._exchange_of = {w: k for w, k in self._exchange_of.items() if k != key}

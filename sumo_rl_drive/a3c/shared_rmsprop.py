@@ -123,11 +123,7 @@ class SharedRMSprop(torch.optim.Optimizer):
                 and steps is not None
             ):
                 steps.add_(1.0)  # one op per pass instead of one per tensor
-                key = flat_s.data_ptr()  # the statistics' memory: one buffer per group
-                scratch = self._scratch.get(key)
-                if scratch is None or scratch.shape != flat_s.shape:
-                    scratch = self._scratch[key] = torch.zeros_like(flat_s)
-                _rmsprop(flat_p, flat_g, flat_s, lr, alpha, eps, scratch)
+                _rmsprop(flat_p, flat_g, flat_s, lr, alpha, eps, self._scratch_for(flat_s))
                 continue
             for p, s in zip(params, states, strict=True):
                 if p.grad is not None:
@@ -165,13 +161,19 @@ class SharedRMSprop(torch.optim.Optimizer):
             raise ValueError(f"step_flat: {grad.numel()} gradients for {flat_p.numel()} weights")
         if grad.dtype != flat_p.dtype or not grad.is_contiguous():
             return False  # the one-pass kernel reads contiguous memory of the weights' type
+        steps.add_(1.0)
+        scratch = self._scratch_for(flat_s)
+        _rmsprop(flat_p, grad, flat_s, group["lr"], group["alpha"], group["eps"], scratch)
+        return True
+
+    def _scratch_for(self, flat_s: torch.Tensor) -> torch.Tensor:
+        """The one-pass step's buffer for the flat statistics ``flat_s`` (keyed by their
+        memory: one per group), made zeroed once and kept."""
         key = flat_s.data_ptr()
         scratch = self._scratch.get(key)
         if scratch is None or scratch.shape != flat_s.shape:
             scratch = self._scratch[key] = torch.zeros_like(flat_s)
-        steps.add_(1.0)
-        _rmsprop(flat_p, grad, flat_s, group["lr"], group["alpha"], group["eps"], scratch)
-        return True
+        return scratch
 
     def __setstate__(self, state: dict[str, Any]) -> None:
         super().__setstate__(state)

@@ -21,6 +21,7 @@ import numpy as np
 from sumo_rl_drive.builtin import DEFAULT_SCENARIO, resolve_scenario
 from sumo_rl_drive.env.observation import (
     OBS_CLIP,
+    NearCars,
     Surroundings,
     lane_neighbours,
     lateral_sign,
@@ -124,7 +125,7 @@ class HighwayCruiseEnv(gym.Env[np.ndarray, np.ndarray]):
         self.reward_spec = self.scenario.reward_spec()
         self.params = self.scenario.ego.vehicle_params()
         try:
-            self._ray_angles = ray_fan(observation.ray_angles_deg)
+            self._ray_angles = tuple(ray_fan(observation.ray_angles_deg).tolist())  # [rad]
         except ValueError as exc:
             raise ValueError(f"ray_angles_deg: {exc}") from None
         try:
@@ -170,7 +171,8 @@ class HighwayCruiseEnv(gym.Env[np.ndarray, np.ndarray]):
         self._t0 = 0.0
         self._prev_accel = (0.0, 0.0)
         self._snapshot: Snapshot | None = None
-        self._near: Surroundings | None = None
+        self._near_cars: NearCars | None = None  # the cars observed at the last step
+        self._near: Surroundings | None = None  # the same as Surroundings, once asked for
         self.plan: TrafficPlan | None = None
 
     # ------------------------------------------------------------------ gym API
@@ -264,8 +266,7 @@ class HighwayCruiseEnv(gym.Env[np.ndarray, np.ndarray]):
         lane = 0 if p < 0 else 1
         length = self.params.length
         cars = nearest_cars(state, length, lane, snap.cars)
-        ids, xs, ys, rel_speed, lanes, _ = cars
-        near = surroundings_of(cars)
+        ids, xs, ys, rel_speed, lanes, leader_gap = cars
         velocity = state.velocity
         tail = [] if self._preview is None else self._preview.values(proj.s)
         if self.observation_settings.lane_neighbours:
@@ -291,13 +292,14 @@ class HighwayCruiseEnv(gym.Env[np.ndarray, np.ndarray]):
             prev_accel_x,
             prev_accel_y,
             self.dt,
-            near.xy,  # others_xy
-            near.rel_speed,  # others_rel_speed
-            near.leader_gap_m,
+            list(zip(xs, ys)),  # others_xy, as (x, y) pairs
+            rel_speed,  # others_rel_speed
+            leader_gap,  # leader_gap_m
             edge_margin,  # edge_margin_m
         )
         terms = self.reward_spec.evaluate(data)
-        self._snapshot, self._near = snap, near
+        # the Surroundings (arrays) are built only when asked for (surroundings)
+        self._snapshot, self._near_cars, self._near = snap, cars, None
         info = {
             "speed_kmh": data.speed_kmh,
             "lane_offset": p,
@@ -307,7 +309,7 @@ class HighwayCruiseEnv(gym.Env[np.ndarray, np.ndarray]):
             "sim_time_s": round(snap.time - self._t0, 6),
             "ring_s": proj.s,
             "heading_error": heading_error,
-            "leader_gap_m": near.leader_gap_m,
+            "leader_gap_m": leader_gap,
             "edge_margin_m": edge_margin,
             "accel_x": a_x,
             "accel_y": a_y,
@@ -458,4 +460,6 @@ class HighwayCruiseEnv(gym.Env[np.ndarray, np.ndarray]):
     @property
     def surroundings(self) -> Surroundings | None:
         """The cars observed at the last step."""
+        if self._near is None and self._near_cars is not None:
+            self._near = surroundings_of(self._near_cars)
         return self._near

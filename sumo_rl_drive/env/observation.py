@@ -175,7 +175,7 @@ def observation_vector(
     ys: Sequence[float],
     rel_speed: Sequence[float],
     velocity: tuple[float, float] | None = None,
-    ray_angles: np.ndarray = RAY_ANGLES,
+    ray_angles: np.ndarray | Sequence[float] = RAY_ANGLES,
     tail: Sequence[float] = (),
 ) -> np.ndarray:
     """:func:`build_observation` from the observed cars' values as plain floats

@@ -13,7 +13,7 @@ is missing (risk must fall with distance; one car 30 m ahead in the lane gives
 from __future__ import annotations
 
 import math
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, fields
 from operator import attrgetter
 
@@ -47,8 +47,10 @@ class StepData:
     prev_accel_x: float  # previous step's accel_x [m/s²] (0 at episode start)
     prev_accel_y: float  # [m/s²]
     dt: float  # step length [s]
-    others_xy: np.ndarray  # (n, 2) observed cars (x forward, y left) in the ego frame [m], n ≤ 10
-    others_rel_speed: np.ndarray  # (n,) their speed minus the ego's [m/s]
+    # the observed cars (x forward, y left) in the ego frame [m], n ≤ 10: an (n, 2) array,
+    # or a sequence of (x, y) pairs of floats (as the env gives them: no array to build)
+    others_xy: np.ndarray | Sequence[tuple[float, float]]
+    others_rel_speed: np.ndarray | Sequence[float]  # (n,) their speed minus the ego's [m/s]
     # bumper-to-bumper gap to the nearest car ahead in the ego's lane [m], inf if none
     leader_gap_m: float
     # distance from the ego's footprint to the nearer road edge [m], < 0 once over it
@@ -82,18 +84,21 @@ def _jerk(accel: float, prev: float, dt: float) -> float:
     return (accel - prev) / dt
 
 
-def _xy_rows(xy: np.ndarray) -> list[list[float]]:
-    """``others_xy`` as ``[x, y]`` rows of plain floats (fast one by one)."""
+def _xy_rows(xy: np.ndarray | Sequence[tuple[float, float]]) -> Sequence[Sequence[float]]:
+    """``others_xy`` as ``(x, y)`` rows of plain floats (fast one by one)."""
+    if not isinstance(xy, np.ndarray):
+        return xy
     pairs = xy.ndim == 2 and xy.shape[1] == 2
     rows: list[list[float]] = (xy if pairs else xy.reshape(-1, 2)).tolist()
     return rows
 
 
-def _others(data: StepData) -> zip[tuple[list[float], float]]:
-    """The observed cars as ``([x, y], Δv)`` pairs, plain floats (fast one by one)."""
+def _others(data: StepData) -> zip[tuple[Sequence[float], float]]:
+    """The observed cars as ``((x, y), Δv)`` pairs, plain floats (fast one by one)."""
     rel = data.others_rel_speed
-    rel_list = (rel if rel.ndim == 1 else rel.reshape(-1)).tolist()
-    return zip(_xy_rows(data.others_xy), rel_list, strict=True)
+    if isinstance(rel, np.ndarray):
+        rel = (rel if rel.ndim == 1 else rel.reshape(-1)).tolist()
+    return zip(_xy_rows(data.others_xy), rel, strict=True)
 
 
 def risk(data: StepData) -> float:

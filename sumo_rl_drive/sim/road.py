@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import math
 from bisect import bisect_left, bisect_right
+from collections.abc import Sequence
 from dataclasses import dataclass
 from functools import lru_cache
 from pathlib import Path
@@ -345,20 +346,26 @@ class RoadGeometry:
         x: float,
         y: float,
         yaw: float,
-        angles: np.ndarray,
+        angles: np.ndarray | Sequence[float],
         max_range: float,
         s: float | None = None,
     ) -> list[float]:
-        """:meth:`ray_distances` as a list of floats."""
-        ang = yaw + angles
-        cos, sin = np.cos(ang), np.sin(ang)
+        """:meth:`ray_distances` as a list of floats (``angles`` may be a sequence of floats)."""
+        # cos and sin of yaw + angles with math, at half numpy's cost; the same bits as
+        # numpy's (tests/sim/test_road_reference.py compares with the numpy version)
+        cos: list[float] = []
+        sin: list[float] = []
+        for a in angles.tolist() if isinstance(angles, np.ndarray) else angles:
+            a += yaw
+            cos.append(math.cos(a))
+            sin.append(math.sin(a))
         if s is None:
             lo, hi = self._n, 2 * self._n  # the middle lap: every segment once
         else:
             lo = bisect_left(self._cum_ext_list, s - max_range / 4) - 1
             hi = bisect_left(self._cum_ext_list, s + max_range) + 1
             k = bisect_right(self._cum_s_list, s % self.length) - 1  # the segment at s
-            found = self._rays.cast(x, y, cos.tolist(), sin.tolist(), max_range, k, lo, hi)
+            found = self._rays.cast(x, y, cos, sin, max_range, k, lo, hi)
             if found is not None:
                 return found
         # rows e_y, e_x, o_x, o_y, shape (4, M): the segment vectors e and the segment

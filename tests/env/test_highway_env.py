@@ -646,3 +646,28 @@ def test_the_lane_block_is_appended_and_sorts_the_observed_cars_by_lane(make):
         np.testing.assert_allclose(with_block[OBS_SIZE:], expected, atol=1e-6)
         present += int(sum(with_block[OBS_SIZE::3]))
     assert present > 2 * len(block)  # dense traffic: cars in several of the four places
+
+
+def test_surroundings_are_those_of_the_last_step(make):
+    """``surroundings`` (built when asked for) is the last step's: the cars of its
+    snapshot seen from the ego, with the leader gap the step's info reports."""
+    from sumo_rl_drive.env.observation import surroundings
+
+    env = make(str(ROOT / "routes" / "highway-dense.yaml"))
+    env.reset(seed=5)
+    seen = 0
+    for k in range(12):
+        _, _, term, trunc, info = env.step(lane_keeping(env.unwrapped))
+        if k % 3:  # not asked for at every step: the next one must not be stale
+            continue
+        e = env.unwrapped
+        near = e.surroundings
+        want = surroundings(e.ego.state, e.params.length, info["lane_index"], e.nearby_cars)
+        assert near.ids == want.ids and near.lanes == want.lanes
+        assert near.xy.tobytes() == want.xy.tobytes()
+        assert near.rel_speed.tobytes() == want.rel_speed.tobytes()
+        assert near.leader_gap_m == want.leader_gap_m == info["leader_gap_m"]
+        assert e.surroundings is near  # built once per step
+        seen += len(near.ids)
+        assert not (term or trunc)
+    assert seen > 0

@@ -201,3 +201,18 @@ def test_inf_items_evaluate_sanely() -> None:
     assert lower_threshold(headway, tau=2.0, alpha=1.0) == 1.0
     assert target(headway, o=2.0, alpha=1.0) == 0.0
     assert lower_threshold(item("min_ttc_s", step()), tau=3.0, alpha=1.0) == 1.0
+
+
+def test_items_take_the_cars_as_arrays_or_as_plain_pairs_alike() -> None:
+    # the env passes (x, y) pairs and a tuple of speeds; users and tests pass arrays
+    rows = [(12.0, 0.4, -3.0), (-8.0, 3.1, 4.0), (-20.0, 0.2, 9.0), (30.0, -3.4, 1.5)]
+    arrays = step(leader_gap_m=7.1, **cars(*rows))
+    plain = step(
+        leader_gap_m=7.1,
+        others_xy=[(x, y) for x, y, _ in rows],
+        others_rel_speed=tuple(dv for _, _, dv in rows),
+    )
+    for name in ITEMS:
+        assert item(name, plain) == item(name, arrays), name
+    assert item("risk", plain) > 0 and math.isfinite(item("min_ttc_s", plain))
+    assert math.isfinite(item("rear_ttc_s", plain))

@@ -292,7 +292,7 @@ class HighwayCruiseEnv(gym.Env[np.ndarray, np.ndarray]):
             prev_accel_x,
             prev_accel_y,
             self.dt,
-            list(zip(xs, ys)),  # others_xy, as (x, y) pairs
+            list(zip(xs, ys, strict=True)),  # others_xy, as (x, y) pairs
             rel_speed,  # others_rel_speed
             leader_gap,  # leader_gap_m
             edge_margin,  # edge_margin_m

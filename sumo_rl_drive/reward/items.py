@@ -16,6 +16,7 @@ import math
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, fields
 from operator import attrgetter
+from typing import Any
 
 import numpy as np
 
@@ -60,7 +61,7 @@ class StepData:
 _STEP_FIELDS = tuple(f.name for f in fields(StepData))
 
 
-def step_data(*values: float | np.ndarray) -> StepData:
+def step_data(*values: float | np.ndarray | Sequence[Any]) -> StepData:
     """``StepData(*values)``, every field given, without the frozen ``__init__``'s
     ``object.__setattr__`` per field (the env builds one every step: half the cost)."""
     data = object.__new__(StepData)

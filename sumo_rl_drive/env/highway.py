@@ -437,6 +437,10 @@ class HighwayCruiseEnv(gym.Env[np.ndarray, np.ndarray]):
         """Whether the ego's footprint overlaps an observed car's (ego-frame centres
         ``xs``, ``ys`` of the cars ``ids``, nearest first)."""
         reach = (self.params.length + CAR_LENGTH_M) / 2 + 1.0
+        if not ids or xs[0] * xs[0] + ys[0] * ys[0] > reach * reach + 10.0:
+            # nearest first: no car has x² + y² < reach² + 9, so none is in the box below
+            # (1 m² to spare: the order is by the world-frame distance, rounded differently)
+            return False
         for vid, x, y in zip(ids, xs, ys, strict=True):
             if -reach < x < reach and -3.0 < y < 3.0:  # |x| < reach, |y| < 3 m
                 ego = (state.x, state.y, state.yaw, self.params.length, self.params.width)

@@ -5,11 +5,14 @@ process a moment before: raw SUMO (``simulationStep`` only, same network and tra
 then the env with random actions, their ratio, and the reset time; and the libsumo floor,
 the env's own ego poses replayed through the calls every co-simulation step must make
 (write the pose, step, read the subscription), which bounds what the env can reach.
+``--rounds N`` repeats the sequence and prints the medians (a burst of other work on the
+machine moves one round's ratio, not the median of several).
 """
 
 from __future__ import annotations
 
 import json
+import statistics
 import time
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
@@ -26,61 +29,93 @@ if TYPE_CHECKING:
     from sumo_rl_drive.a3c.backend import BackendName
 
 
-def measure_env(scenario_file: str | Path, steps: int, seed: int) -> dict[str, Any]:
+def measure_env(
+    scenario_file: str | Path, steps: int, seed: int, rounds: int = 1
+) -> dict[str, Any]:
     """Raw SUMO steps/s, env steps/s (random actions), their ratio, reset time, and the
     floor: the env's own ego poses replayed through the bridge's libsumo calls alone.
-    ``scenario_file``: a file or a shipped name (:mod:`sumo_rl_drive.builtin`)."""
+    ``scenario_file``: a file or a shipped name (:mod:`sumo_rl_drive.builtin`).
+
+    ``rounds``: the whole sequence runs that many times (the same seed: the same work each
+    time) and each figure is the median over the rounds, a ratio the median of the rounds'
+    own; with ``rounds > 1`` each rate and ratio also has its rounds' values as a list
+    under its key + ``_rounds``."""
     _check_counts(steps, seed)
+    if isinstance(rounds, bool) or not isinstance(rounds, int) or rounds < 1:
+        raise ConfigError(f"--rounds: {rounds!r} must be >= 1")
     sc = load_scenario(resolve_scenario(scenario_file))
     env = HighwayCruiseEnv(sc)
     try:
         env.reset(seed=seed)
         cars = len(env.plan.cars) if env.plan else 0
-        raw = env.bridge.raw_steps_per_s(steps)  # the same simulation, stepped alone
-
-        rng = np.random.default_rng(seed)
-        env.reset(seed=seed)
-        step_time = reset_time = 0.0
-        episodes: list[list[tuple[float, float, float]]] = [[]]
-        done = 0
-        while done < steps:
-            action = rng.uniform(-1, 1, size=2).astype(np.float32)
-            t0 = time.perf_counter()
-            _, _, term, trunc, _ = env.step(action)
-            step_time += time.perf_counter() - t0
-            done += 1
-            st = env.ego.state
-            episodes[-1].append((st.x, st.y, st.yaw))
-            if term or trunc:
-                t0 = time.perf_counter()
-                env.reset()
-                reset_time += time.perf_counter() - t0
-                episodes.append([])
-        env_rate = steps / step_time
-
-        # Same seed, same resets: the same traffic meets the same ego poses, minus the
-        # env's Python side (controller, observation, reward, result conversion).
-        env.reset(seed=seed)
-        floor_time = 0.0
-        for k, poses in enumerate(episodes):
-            if k:
-                env.reset()
-            floor_time += env.bridge.replay_seconds(poses)
-        floor = steps / floor_time
+        per_round = [_env_round(env, steps, seed) for _ in range(rounds)]
     finally:
         env.close()
-    resets = len(episodes) - 1
+    for r in per_round:
+        r["env_over_raw"] = r["env_steps_per_s"] / r["raw_sumo_steps_per_s"]
+        r["floor_over_raw"] = r["libsumo_floor_steps_per_s"] / r["raw_sumo_steps_per_s"]
+        r["env_over_floor"] = r["env_steps_per_s"] / r["libsumo_floor_steps_per_s"]
+    out: dict[str, Any] = {"scenario": str(scenario_file), "cars": cars}
+    for key, digits in _ENV_FIGURES.items():
+        values = [round(r[key], digits) for r in per_round]
+        out[key] = round(statistics.median(r[key] for r in per_round), digits)
+        if rounds > 1:
+            out[f"{key}_rounds"] = values
+    out["resets"] = per_round[0]["resets"]  # per round (the same in each: the same seed)
+    reset_time = sum(r["reset_s"] for r in per_round)
+    out["reset_ms"] = round(1000 * reset_time / max(sum(r["resets"] for r in per_round), 1), 2)
+    out["rounds"] = rounds
+    return out
+
+
+_ENV_FIGURES = {  # the rates and ratios of a round, and their rounding in the output
+    "raw_sumo_steps_per_s": 1,
+    "libsumo_floor_steps_per_s": 1,
+    "env_steps_per_s": 1,
+    "env_over_raw": 3,
+    "floor_over_raw": 3,
+    "env_over_floor": 3,
+}
+
+
+def _env_round(env: HighwayCruiseEnv, steps: int, seed: int) -> dict[str, float]:
+    """One round of :func:`measure_env` on a running env: raw SUMO, the env, the floor."""
+    env.reset(seed=seed)
+    raw = env.bridge.raw_steps_per_s(steps)  # the same simulation, stepped alone
+
+    rng = np.random.default_rng(seed)
+    env.reset(seed=seed)
+    step_time = reset_time = 0.0
+    episodes: list[list[tuple[float, float, float]]] = [[]]
+    done = 0
+    while done < steps:
+        action = rng.uniform(-1, 1, size=2).astype(np.float32)
+        t0 = time.perf_counter()
+        _, _, term, trunc, _ = env.step(action)
+        step_time += time.perf_counter() - t0
+        done += 1
+        st = env.ego.state
+        episodes[-1].append((st.x, st.y, st.yaw))
+        if term or trunc:
+            t0 = time.perf_counter()
+            env.reset()
+            reset_time += time.perf_counter() - t0
+            episodes.append([])
+
+    # Same seed, same resets: the same traffic meets the same ego poses, minus the
+    # env's Python side (controller, observation, reward, result conversion).
+    env.reset(seed=seed)
+    floor_time = 0.0
+    for k, poses in enumerate(episodes):
+        if k:
+            env.reset()
+        floor_time += env.bridge.replay_seconds(poses)
     return {
-        "scenario": str(scenario_file),
-        "cars": cars,
-        "raw_sumo_steps_per_s": round(raw, 1),
-        "libsumo_floor_steps_per_s": round(floor, 1),
-        "env_steps_per_s": round(env_rate, 1),
-        "env_over_raw": round(env_rate / raw, 3),
-        "floor_over_raw": round(floor / raw, 3),
-        "env_over_floor": round(env_rate / floor, 3),
-        "resets": resets,
-        "reset_ms": round(1000 * reset_time / max(resets, 1), 2),
+        "raw_sumo_steps_per_s": raw,
+        "libsumo_floor_steps_per_s": steps / floor_time,
+        "env_steps_per_s": steps / step_time,
+        "resets": len(episodes) - 1,
+        "reset_s": reset_time,
     }
 
 
@@ -91,9 +126,11 @@ def _check_counts(steps: int, seed: int) -> None:
     check_seed(seed, "--seed")
 
 
-def bench_env(scenario_file: str | Path, steps: int, seed: int) -> int:
-    """Print the env figures (one line each, then JSON)."""
-    r = measure_env(scenario_file, steps, seed)
+def bench_env(scenario_file: str | Path, steps: int, seed: int, rounds: int = 1) -> int:
+    """Print the env figures (one line each, medians over ``rounds``; then JSON)."""
+    r = measure_env(scenario_file, steps, seed, rounds)
+    if rounds > 1:
+        print(f"medians of {rounds} rounds (each round's in the JSON, key + _rounds)")
     print(f"scenario            {r['scenario']} ({r['cars']} background cars at the first reset)")
     print(f"raw SUMO            {r['raw_sumo_steps_per_s']:10.1f} steps/s (simulationStep only)")
     print(
@@ -105,7 +142,7 @@ def bench_env(scenario_file: str | Path, steps: int, seed: int) -> int:
     print(f"ratio floor / raw   {r['floor_over_raw']:10.3f}  (the best any such env can do)")
     print(f"ratio env / floor   {r['env_over_floor']:10.3f}")
     print(
-        f"reset               {r['reset_ms']:10.2f} ms mean over {r['resets']} resets "
+        f"reset               {r['reset_ms']:10.2f} ms mean over {r['resets'] * rounds} resets "
         "(target <= 50)"
     )
     print(json.dumps(r))

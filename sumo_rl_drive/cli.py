@@ -120,15 +120,15 @@ def _reward_plot(a: argparse.Namespace) -> int:
 def _bench(a: argparse.Namespace) -> int:
     from sumo_rl_drive.bench import bench_breakdown_cli, bench_env, bench_learner_cli
 
-    if a.rounds != 1 and not a.learner:
-        raise ConfigError("bench: --rounds goes with --learner")
     if a.breakdown:
+        if a.rounds != 1:
+            raise ConfigError("bench: --rounds does not go with --breakdown")
         return bench_breakdown_cli(a.scenario, a.agent, a.steps, a.seed, a.checkpoint)
     if a.checkpoint is not None:
         raise ConfigError("bench: --checkpoint goes with --breakdown")
     if a.learner:
         return bench_learner_cli(a.scenario, a.agent, a.steps, a.seed, a.backend, a.rounds)
-    return bench_env(a.scenario, a.steps, a.seed)
+    return bench_env(a.scenario, a.steps, a.seed, a.rounds)
 
 
 def _train(a: argparse.Namespace) -> int:

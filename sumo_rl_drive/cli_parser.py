@@ -169,8 +169,9 @@ def build_parser(handlers: Mapping[str, Handler]) -> argparse.ArgumentParser:
         type=int,
         default=1,
         metavar="N",
-        help="with --learner: repeat the measurements N times and print the medians, each "
-        "ratio the median of the rounds' own (default: %(default)s)",
+        help="repeat the measurements N times and print the medians, each ratio the "
+        "median of the rounds' own (the env's or, with --learner, the learner's; "
+        "default: %(default)s)",
     )
     be.add_argument(
         "--breakdown",

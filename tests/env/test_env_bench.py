@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import statistics
+
 import pytest
 from helpers import ROUTES
 
@@ -36,3 +38,22 @@ def test_the_step_breakdown_command(capsys: pytest.CaptureFixture[str]) -> None:
     assert set(PART_LABELS) <= set(r)
     assert r["env_sim"] > 0 and r["env_python"] > 0 and r["update"] > 0  # all measured
     assert sum(r[k] for k in PART_LABELS) == pytest.approx(r["total"], rel=1e-6)
+
+
+def test_env_bench_rounds_report_medians_and_each_round() -> None:
+    r = measure_env(ROUTES / "highway.yaml", steps=200, seed=0, rounds=3)
+    assert r["rounds"] == 3 and r["resets"] >= 1
+    for key in ("raw_sumo_steps_per_s", "libsumo_floor_steps_per_s", "env_steps_per_s",
+                "env_over_raw", "floor_over_raw", "env_over_floor"):  # fmt: skip
+        each = r[f"{key}_rounds"]
+        assert len(each) == 3 and all(v > 0 for v in each)
+        assert r[key] == pytest.approx(statistics.median(each), abs=1e-3), key
+    # each round's ratio is its own rates' ratio (not a ratio of medians)
+    for env, floor, ratio in zip(
+        r["env_steps_per_s_rounds"],
+        r["libsumo_floor_steps_per_s_rounds"],
+        r["env_over_floor_rounds"],
+        strict=True,
+    ):
+        assert ratio == pytest.approx(env / floor, abs=1e-3)
+    assert "env_over_floor_rounds" not in measure_env(ROUTES / "highway.yaml", 50, 0)

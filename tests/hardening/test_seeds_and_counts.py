@@ -118,8 +118,8 @@ def test_bench_learner_needs_one_step() -> None:
     ("argv", "message"),
     [
         (["--learner", "--rounds", "0"], "--rounds: 0 must be >= 1"),
-        (["--rounds", "3"], "bench: --rounds goes with --learner"),
-        (["--breakdown", "--rounds", "2"], "bench: --rounds goes with --learner"),
+        (["--rounds", "0"], "--rounds: 0 must be >= 1"),
+        (["--breakdown", "--rounds", "2"], "bench: --rounds does not go with --breakdown"),
     ],
 )
 def test_bench_rounds_are_checked(

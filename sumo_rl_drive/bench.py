@@ -130,7 +130,10 @@ def bench_env(scenario_file: str | Path, steps: int, seed: int, rounds: int = 1)
     """Print the env figures (one line each, medians over ``rounds``; then JSON)."""
     r = measure_env(scenario_file, steps, seed, rounds)
     if rounds > 1:
-        print(f"medians of {rounds} rounds (each round's in the JSON, key + _rounds)")
+        print(
+            f"medians of {rounds} rounds, each ratio the median of the rounds' own "
+            "(each round's in the JSON, key + _rounds)"
+        )
     print(f"scenario            {r['scenario']} ({r['cars']} background cars at the first reset)")
     print(f"raw SUMO            {r['raw_sumo_steps_per_s']:10.1f} steps/s (simulationStep only)")
     print(

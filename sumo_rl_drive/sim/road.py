@@ -351,8 +351,9 @@ class RoadGeometry:
         s: float | None = None,
     ) -> list[float]:
         """:meth:`ray_distances` as a list of floats (``angles`` may be a sequence of floats)."""
-        # cos and sin of yaw + angles with math, at half numpy's cost; the same bits as
-        # numpy's (tests/sim/test_road_reference.py compares with the numpy version)
+        # cos and sin of yaw + angles with math, at half numpy's cost; for float64 angles
+        # (the env's) the same bits as numpy's here (tests/sim/test_road_reference.py
+        # compares with the numpy version); an array of float32 angles is taken as float64
         cos: list[float] = []
         sin: list[float] = []
         for a in angles.tolist() if isinstance(angles, np.ndarray) else angles:

@@ -2,7 +2,7 @@
 
 Every observation (its float32 bytes), reward and float/bool/int ``info`` value (the
 ``items`` and ``evaluation`` entries included) of fixed rollouts is compared with
-``tests/env/data/replay.npz`` by its bytes: a change of one ulp anywhere fails. This
+``tests/env/data/replay-<key>.npz`` by its bytes: a change of one ulp anywhere fails. This
 guards refactorings of the env's Python side (observation, geometry, bridge, reward)
 that must not change what the env computes.
 
@@ -19,14 +19,18 @@ Re-record (only when a change of the values is intended, and say so in the commi
     SUMO_RL_DRIVE_RECORD_REPLAY=1 python -m pytest -q tests/env/test_env_replay.py
 
 The recording depends on SUMO's version (pinned), numpy's and the CPU's (numpy picks
-SIMD kernels by CPU feature, and they round differently in the last bits). The file
-records where it was made (:func:`fingerprint`): there the comparison is to the bit;
-elsewhere floats must agree to 1e-9 (relative and absolute), which still catches any
-change of what the env computes, and the test says which mode it ran in.
+SIMD kernels by CPU feature, and they round differently in the last bits). Each file
+``data/replay-<key>.npz`` records where it was made (:func:`fingerprint`, ``<key>`` a
+digest of it): on such a machine the comparison is to the bit; elsewhere, against the
+first file, floats must agree to 1e-9 (relative and absolute), which still catches any
+change of what the env computes, and the test says which mode it ran in. Re-recording
+writes this machine's file; a change of the values makes the other files stale (delete
+them). To add a machine kind for a refactoring, record there with the code before it.
 """
 
 from __future__ import annotations
 
+import hashlib
 import os
 import platform
 from pathlib import Path
@@ -43,7 +47,7 @@ from sumo_rl_drive.scenario import Scenario, scenario_from_dict
 
 pytestmark = pytest.mark.sumo
 
-DATA = Path(__file__).resolve().parent / "data" / "replay.npz"
+DATA = Path(__file__).resolve().parent / "data"  # replay-<key>.npz, one per machine kind
 RECORD = os.environ.get("SUMO_RL_DRIVE_RECORD_REPLAY") == "1"
 STEPS = 300
 SEED = 20240611
@@ -179,6 +183,19 @@ def fingerprint() -> str:
     return f"numpy {np.__version__} {platform.machine()} {features}"
 
 
+def _recording_path(where: str) -> Path:
+    """The recording file of the machine kind ``where`` (a :func:`fingerprint`)."""
+    return DATA / f"replay-{hashlib.sha256(where.encode()).hexdigest()[:12]}.npz"
+
+
+def test_each_recording_is_named_by_its_fingerprint() -> None:
+    paths = sorted(DATA.glob("replay-*.npz"))
+    assert paths, f"no recording in {DATA}"
+    for path in paths:
+        with np.load(path) as f:
+            assert path == _recording_path(str(f["fingerprint"])), path.name
+
+
 def _close(got: np.ndarray, want: np.ndarray) -> bool:
     if got.dtype.kind not in "fc":
         return bool(np.array_equal(got, want))
@@ -205,16 +222,18 @@ def _first_difference(name: str, got: np.ndarray, want: np.ndarray) -> str:
 def test_record_replay() -> None:
     arrays = {f"{case}/{k}": v for case in CASES for k, v in rollout(case).items()}
     arrays["fingerprint"] = np.array(fingerprint())
-    DATA.parent.mkdir(parents=True, exist_ok=True)
-    np.savez_compressed(DATA, **arrays)
+    DATA.mkdir(parents=True, exist_ok=True)
+    np.savez_compressed(_recording_path(fingerprint()), **arrays)
 
 
 @pytest.mark.skipif(RECORD, reason="re-recording")
 @pytest.mark.parametrize("case", list(CASES))
 def test_replay_matches_the_recording_bit_for_bit(case: str) -> None:
-    with np.load(DATA) as f:
+    here = _recording_path(fingerprint())
+    path = here if here.exists() else sorted(DATA.glob("replay-*.npz"))[0]
+    with np.load(path) as f:
         want = {k.split("/", 1)[1]: f[k] for k in f.files if k.startswith(f"{case}/")}
-        recorded_on = str(f["fingerprint"]) if "fingerprint" in f.files else "unknown"
+        recorded_on = str(f["fingerprint"])
     got = rollout(case)
     assert sorted(got) == sorted(want), "recorded arrays differ from the rollout's"
     to_the_bit = recorded_on == fingerprint()

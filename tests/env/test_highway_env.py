@@ -654,13 +654,16 @@ def test_surroundings_are_those_of_the_last_step(make):
     from sumo_rl_drive.env.observation import surroundings
 
     env = make(str(ROOT / "routes" / "highway-dense.yaml"))
-    env.reset(seed=5)
+    assert env.unwrapped.surroundings is None  # before the first reset
+    _, info = env.reset(seed=5)
     seen = 0
-    for k in range(12):
-        _, _, term, trunc, info = env.step(lane_keeping(env.unwrapped))
+    for k in range(13):
+        if k:
+            _, _, term, trunc, info = env.step(lane_keeping(env.unwrapped))
+            assert not (term or trunc)
         if k % 3:  # not asked for at every step: the next one must not be stale
             continue
-        e = env.unwrapped
+        e = env.unwrapped  # k = 0: the reset's
         near = e.surroundings
         want = surroundings(e.ego.state, e.params.length, info["lane_index"], e.nearby_cars)
         assert near.ids == want.ids and near.lanes == want.lanes
@@ -669,5 +672,37 @@ def test_surroundings_are_those_of_the_last_step(make):
         assert near.leader_gap_m == want.leader_gap_m == info["leader_gap_m"]
         assert e.surroundings is near  # built once per step
         seen += len(near.ids)
-        assert not (term or trunc)
     assert seen > 0
+
+
+@pytest.mark.parametrize(
+    ("centres", "want"),
+    [
+        ([(3.0, 0.0)], True),  # 3 m centre to centre: the 4.8 m ego and 5 m car overlap
+        ([(5.5, 0.0)], False),  # 0.6 m between the bumpers
+        ([(-4.0, 1.0)], True),  # behind, a little to the side
+        ([(50.0, 0.0), (80.0, 3.5)], False),  # all out of reach (the early exit)
+        ([(1.5, 2.3), (3.5, 0.2)], True),  # the nearest clear alongside, the next one not
+        ([], False),
+    ],
+)
+def test_the_footprint_overlap_check(centres: list[tuple[float, float]], want: bool) -> None:
+    """The env's own collision test (beside SUMO's list): footprints from the observed
+    cars, nearest first, as ``_observe`` passes them."""
+    from sumo_rl_drive.env.observation import nearest_cars
+    from sumo_rl_drive.sim.bridge import CarState, Snapshot
+    from sumo_rl_drive.vehicle.model import VehicleState
+
+    env = HighwayCruiseEnv(str(ROOT / "routes" / "highway.yaml"))  # SUMO not started
+    yaw = 0.7
+    ego = VehicleState(100.0, -40.0, yaw, 30.0)
+    c, s = math.cos(yaw), math.sin(yaw)
+    cars = {}
+    for k, (x, y) in enumerate(centres):  # ego-frame centres -> SUMO's front bumpers
+        cx, cy = ego.x + c * x - s * y, ego.y + s * x + c * y
+        cars[f"c{k}"] = CarState(cx + 2.5 * c, cy + 2.5 * s, yaw, 30.0, 0)
+    ids, xs, ys, *_ = nearest_cars(ego, env.params.length, 0, cars)
+    assert len(ids) == len(centres)
+    snap = Snapshot(0.0, cars, False)
+    assert env._overlaps(ego, ids, xs, ys, snap) is want
+    env.close()

@@ -40,14 +40,10 @@ def measure_env(
     time) and each figure is the median over the rounds, a ratio the median of the rounds'
     own; with ``rounds > 1`` each rate and ratio also has its rounds' values as a list
     under its key + ``_rounds``."""
-    _check_counts(steps, seed)
-    if isinstance(rounds, bool) or not isinstance(rounds, int) or rounds < 1:
-        raise ConfigError(f"--rounds: {rounds!r} must be >= 1")
+    _check_counts(steps, seed, rounds)
     sc = load_scenario(resolve_scenario(scenario_file))
     env = HighwayCruiseEnv(sc)
     try:
-        env.reset(seed=seed)
-        cars = len(env.plan.cars) if env.plan else 0
         per_round = [_env_round(env, steps, seed) for _ in range(rounds)]
     finally:
         env.close()
@@ -55,7 +51,7 @@ def measure_env(
         r["env_over_raw"] = r["env_steps_per_s"] / r["raw_sumo_steps_per_s"]
         r["floor_over_raw"] = r["libsumo_floor_steps_per_s"] / r["raw_sumo_steps_per_s"]
         r["env_over_floor"] = r["env_steps_per_s"] / r["libsumo_floor_steps_per_s"]
-    out: dict[str, Any] = {"scenario": str(scenario_file), "cars": cars}
+    out: dict[str, Any] = {"scenario": str(scenario_file), "cars": per_round[0]["cars"]}
     for key, digits in _ENV_FIGURES.items():
         values = [round(r[key], digits) for r in per_round]
         out[key] = round(statistics.median(r[key] for r in per_round), digits)
@@ -79,8 +75,10 @@ _ENV_FIGURES = {  # the rates and ratios of a round, and their rounding in the o
 
 
 def _env_round(env: HighwayCruiseEnv, steps: int, seed: int) -> dict[str, float]:
-    """One round of :func:`measure_env` on a running env: raw SUMO, the env, the floor."""
+    """One round of :func:`measure_env`: raw SUMO, the env, the floor (and the background
+    cars of the first reset)."""
     env.reset(seed=seed)
+    cars = len(env.plan.cars) if env.plan else 0
     raw = env.bridge.raw_steps_per_s(steps)  # the same simulation, stepped alone
 
     rng = np.random.default_rng(seed)
@@ -111,6 +109,7 @@ def _env_round(env: HighwayCruiseEnv, steps: int, seed: int) -> dict[str, float]
             env.reset()
         floor_time += env.bridge.replay_seconds(poses)
     return {
+        "cars": cars,
         "raw_sumo_steps_per_s": raw,
         "libsumo_floor_steps_per_s": steps / floor_time,
         "env_steps_per_s": steps / step_time,
@@ -119,11 +118,14 @@ def _env_round(env: HighwayCruiseEnv, steps: int, seed: int) -> dict[str, float]
     }
 
 
-def _check_counts(steps: int, seed: int) -> None:
-    """``--steps`` >= 1 (every figure is a rate over them) and ``--seed`` in range."""
+def _check_counts(steps: int, seed: int, rounds: int = 1) -> None:
+    """``--steps`` >= 1 (every figure is a rate over them), ``--seed`` in range and
+    ``--rounds`` >= 1."""
     if isinstance(steps, bool) or not isinstance(steps, int) or steps < 1:
         raise ConfigError(f"--steps: {steps!r} must be an integer >= 1")
     check_seed(seed, "--seed")
+    if isinstance(rounds, bool) or not isinstance(rounds, int) or rounds < 1:
+        raise ConfigError(f"--rounds: {rounds!r} must be >= 1")
 
 
 def bench_env(scenario_file: str | Path, steps: int, seed: int, rounds: int = 1) -> int:
@@ -166,9 +168,7 @@ def bench_learner_cli(
     from sumo_rl_drive.a3c.config import load_agent
     from sumo_rl_drive.training import HighwayEnvFactory
 
-    _check_counts(steps, seed)
-    if rounds < 1:
-        raise ConfigError(f"--rounds: {rounds} must be >= 1")
+    _check_counts(steps, seed, rounds)
     # fail early, in this process, on a bad file
     scenario = load_scenario(resolve_scenario(scenario_file))
     agent = load_agent(resolve_agent(agent_file))
